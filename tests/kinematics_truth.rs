@@ -316,6 +316,44 @@ fn heading_reset_removes_yaw_drift_and_keeps_mountings() {
 }
 
 #[test]
+fn independent_headings_ignore_yaw_drift_between_the_t_and_the_n_pose() {
+    // 6-axis sensors drift about the vertical between the two captures. With `independent`
+    // headings each arm sensor's swing is read without that turn, so the solve gives the
+    // T-pose's headings exactly and the session (with the headings of the T-pose) is exact;
+    // reading the swing axis as measured would put about half the drift into each heading.
+    let mut rng = Rng::new(12);
+    let settings = Settings {
+        heading_mode: HeadingMode::Independent,
+        ..Settings::DEFAULT
+    };
+    for case in 0..8 {
+        let left = case % 2 == 1;
+        let mut rig = Rig::random(&mut rng, left, true, false);
+        let side = if left { Side::Left } else { Side::Right };
+        let t = window(&rig, &mut rng, ArmPose::T, 0.0);
+        let t = capture_pose(Pose::TPose, [&t[0], &t[1], &t[2]], 5.0).expect("T capture");
+        let at_t = rig.heading_rad;
+        let drift = [
+            rng.range(-3.0, 3.0),
+            rng.range(-3.0, 3.0),
+            rng.range(-3.0, 3.0),
+        ];
+        for i in 0..3 {
+            rig.heading_rad[i] += drift[i].to_radians();
+        }
+        let n = window(&rig, &mut rng, ArmPose::N, 0.0);
+        let n = capture_pose(Pose::NPose, [&n[0], &n[1], &n[2]], 5.0).expect("N capture");
+        let cal = solve_tpose_npose(&t, &n, side, &settings).expect("solve");
+        rig.heading_rad = at_t;
+        assert_headings(&rig, &cal, 1..3);
+        assert_exact(
+            &run_session(&rig, &cal, &mut rng, 30, 0.0, false),
+            &format!("case {case}, drift {drift:?}°"),
+        );
+    }
+}
+
+#[test]
 fn noisy_sensors_give_bounded_errors() {
     let noise_deg = 0.5;
     let mut rng = Rng::new(7);

@@ -307,8 +307,21 @@ fn hinge_with_heading_correction() {
         assert!(*worst_pct < 2.0, "{nominal}°: worst {worst_pct:.2} %");
         assert!(*mean_pct < 0.5, "{nominal}°: mean {mean_pct:.2} %");
     }
-    // 5 °/min drift: the correction removes most of the error, but not all (docs/VALIDATION.md:
-    // the T+N calibration itself and the first reading's unknown drift rate remain).
+    // Realistic noise, 5 °/min drift (the hinge test that reads 12.9 % worst uncorrected):
+    // under 2 % in these 8 benches; over 500, 2.1 % at 45° (docs/VALIDATION.md: the first
+    // reading comes before the drift rate is known).
+    let fast_drift = SensorModel {
+        drift_deg_per_min: 5.0,
+        ..REALISTIC
+    };
+    for (nominal, mean_pct, worst_pct) in &table(8, fast_drift, hinge_corrected) {
+        assert!(
+            *worst_pct < 2.0,
+            "5 °/min, {nominal}°: worst {worst_pct:.2} %"
+        );
+        assert!(*mean_pct < 1.0, "5 °/min, {nominal}°: mean {mean_pct:.2} %");
+    }
+    // Pessimistic (1° noise): the correction removes most of the error, but not all.
     let corrected = table(8, PESSIMISTIC, hinge_corrected);
     let uncorrected = table(8, PESSIMISTIC, hinge);
     for (c, u) in corrected.iter().zip(&uncorrected) {

@@ -346,7 +346,8 @@ pub fn solve_tpose(
 /// Solve from a T-pose and an N-pose. Each arm sensor's T→N rotation is 90° about the body's
 /// X axis, which fixes its heading (`independent`) or, combined, the common heading (`shared`,
 /// where the torso forward axis is then not needed). The torso in `independent` mode still
-/// takes its heading from its forward axis.
+/// takes its heading from its forward axis, and each arm sensor's rotation is read without its
+/// turn about the vertical (6-axis heading drift between the captures; docs/CONVENTIONS.md).
 pub fn solve_tpose_npose(
     tpose: &PoseCapture,
     npose: &PoseCapture,
@@ -356,8 +357,10 @@ pub fn solve_tpose_npose(
     expect_pose(tpose, Pose::TPose)?;
     expect_pose(npose, Pose::NPose)?;
     let torso_deg = rotation_angle(tpose.mean[0], npose.mean[0]).to_degrees();
-    let arms = [Segment::UpperArm, Segment::Forearm]
-        .map(|s| arm_axis(s, tpose.mean[s.index()], npose.mean[s.index()], side));
+    let arms = [Segment::UpperArm, Segment::Forearm].map(|s| {
+        let (t, n) = (tpose.mean[s.index()], npose.mean[s.index()]);
+        arm_axis(s, t, n, side, settings.heading_mode)
+    });
     let [ua, fa] = arms.map(|a| torso_swap(a, torso_deg));
     let (ua, fa) = (ua?, fa?);
     let torso = torso_forward_heading(tpose.mean[0], settings.torso_forward_axis);
@@ -435,7 +438,13 @@ struct ArmAxis {
     tilt_deg: f64,
 }
 
-fn arm_axis(segment: Segment, t: DQuat, n: DQuat, side: Side) -> Result<ArmAxis, SolveError> {
+fn arm_axis(
+    segment: Segment,
+    t: DQuat,
+    n: DQuat,
+    side: Side,
+    mode: HeadingMode,
+) -> Result<ArmAxis, SolveError> {
     let d = n * t.conjugate();
     let d = if d.w < 0.0 { -d } else { d };
     let axis = d.xyz() * side.z_sign();
@@ -444,7 +453,11 @@ fn arm_axis(segment: Segment, t: DQuat, n: DQuat, side: Side) -> Result<ArmAxis,
         return Err(SolveError::NoArmRotation { segment, angle_deg });
     }
     let tilt_deg = axis.z.atan2(axis.x.hypot(axis.y)).to_degrees();
-    let heading_rad = heading_from_anterior(axis)
+    let swing = match mode {
+        HeadingMode::Shared => axis,
+        HeadingMode::Independent => without_vertical_turn(d).xyz() * side.z_sign(),
+    };
+    let heading_rad = heading_from_anterior(swing)
         .filter(|_| tilt_deg.abs() <= MAX_AXIS_TILT_DEG)
         .ok_or(SolveError::AxisNotHorizontal { segment, tilt_deg })?;
     Ok(ArmAxis {
@@ -453,6 +466,15 @@ fn arm_axis(segment: Segment, t: DQuat, n: DQuat, side: Side) -> Result<ArmAxis,
         angle_deg,
         tilt_deg,
     })
+}
+
+/// `d` (with `d.w ≥ 0`) without its turn about the earth's vertical: the rotation `r` about a
+/// horizontal axis with `d = R_z(φ) · r`, φ = 2·atan2(d.z, d.w). A 6-axis sensor's heading
+/// drifts about the vertical between the T- and the N-pose captures, which is such a φ; the
+/// swing itself is about the (horizontal) anterior axis, so `r` is the swing free of drift.
+fn without_vertical_turn(d: DQuat) -> DQuat {
+    let half = d.z.atan2(d.w);
+    DQuat::from_rotation_z(-2.0 * half) * d
 }
 
 fn warn_arm_axes(quality: &mut CalibrationQuality, arms: &[ArmAxis; 2]) {
