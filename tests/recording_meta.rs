@@ -46,6 +46,18 @@ fn a_recording_started_after_the_hello_names_the_device_the_locked_protocol_and_
     m.wait_report(|v| v["recording"]["written"].as_u64().is_some_and(|w| w > 100));
     m.say("marker lift");
     let said = m.wait_stderr(1, |l| l.contains("lift at"));
+    let logged: f64 = said
+        .split("lift at ")
+        .nth(1)
+        .and_then(|r| r.trim_end_matches(" s").parse().ok())
+        .unwrap_or_else(|| panic!("no time in {said:?}"));
+    // The marker is stamped when the command arrives. Before stopping, let a second of samples
+    // after it reach the file (counted from a report made after the marker), so the recording
+    // spans it however a loaded machine schedules the threads.
+    let written = |v: &Value| v["recording"]["written"].as_u64().unwrap_or(0);
+    let after = m.wait_report(|v| v["t"].as_f64().is_some_and(|t| t > logged));
+    let base = written(&after);
+    m.wait_report(|v| written(v) > base + 300);
     m.say("record stop");
     m.wait_stderr(1, |l| l.contains("recording stopped"));
     m.say("quit");
@@ -55,11 +67,6 @@ fn a_recording_started_after_the_hello_names_the_device_the_locked_protocol_and_
     let meta = meta(&dir);
     assert_eq!(meta["device"]["firmware"], FIRMWARE, "{meta}");
     assert_eq!(meta["protocol"], "frame", "the locked protocol, not auto");
-    let logged: f64 = said
-        .split("lift at ")
-        .nth(1)
-        .and_then(|r| r.trim_end_matches(" s").parse().ok())
-        .unwrap_or_else(|| panic!("no time in {said:?}"));
     let marker = events(&dir)
         .into_iter()
         .find(|e| e["kind"] == "marker")
