@@ -455,7 +455,13 @@ fn arm_axis(
     let tilt_deg = axis.z.atan2(axis.x.hypot(axis.y)).to_degrees();
     let swing = match mode {
         HeadingMode::Shared => axis,
-        HeadingMode::Independent => without_vertical_turn(d).xyz() * side.z_sign(),
+        // A 6-axis sensor's heading drifts about the vertical between the captures: that turn
+        // is the twist of `d = twist · swing`; the swing itself is about the (horizontal)
+        // anterior axis, so `twist⁻¹ · d` is the swing free of drift (docs/CONVENTIONS.md).
+        HeadingMode::Independent => {
+            let (_, turn) = swing_twist_z(d);
+            (turn.conjugate() * d).xyz() * side.z_sign()
+        }
     };
     let heading_rad = heading_from_anterior(swing)
         .filter(|_| tilt_deg.abs() <= MAX_AXIS_TILT_DEG)
@@ -466,15 +472,6 @@ fn arm_axis(
         angle_deg,
         tilt_deg,
     })
-}
-
-/// `d` (with `d.w ≥ 0`) without its turn about the earth's vertical: the rotation `r` about a
-/// horizontal axis with `d = R_z(φ) · r`, φ = 2·atan2(d.z, d.w). A 6-axis sensor's heading
-/// drifts about the vertical between the T- and the N-pose captures, which is such a φ; the
-/// swing itself is about the (horizontal) anterior axis, so `r` is the swing free of drift.
-fn without_vertical_turn(d: DQuat) -> DQuat {
-    let half = d.z.atan2(d.w);
-    DQuat::from_rotation_z(-2.0 * half) * d
 }
 
 fn warn_arm_axes(quality: &mut CalibrationQuality, arms: &[ArmAxis; 2]) {
