@@ -14,6 +14,7 @@
 //! | [`setup`] | which board is which: angular rates, identify, guided sensor assignment |
 //! | [`kinematics`] | conventions, body model, forward kinematics, joint angles |
 //! | [`heading`] | magnetometer-free heading correction from the elbow's constraint; shoulder drift |
+//! | [`input`] | rules for outside input: plausible sample times, numbers in messages (`1e300`) |
 //! | [`recording`] | session writer/reader, exporters, live streaming out |
 //! | [`lsl`] | Lab Streaming Layer outlet (native discovery and data protocol) |
 //! | [`config`] | the validated configuration, layered CLI > file > defaults |
@@ -33,6 +34,7 @@ pub mod config;
 pub mod engine;
 pub mod fusion;
 pub mod heading;
+pub mod input;
 pub mod keymap;
 pub mod kinematics;
 pub mod lsl;

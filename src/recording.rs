@@ -35,6 +35,12 @@ pub enum RecordingError {
         /// The underlying error.
         cause: std::io::Error,
     },
+    /// The session directory does not exist.
+    #[error("{}: does not exist", path.display())]
+    Missing {
+        /// The path given.
+        path: PathBuf,
+    },
     /// The directory has no `meta.json`.
     #[error("{}: not an armcap session (no meta.json)", path.display())]
     NotASession {
@@ -65,6 +71,12 @@ pub enum RecordingError {
         /// Session time of the pose, seconds.
         t_s: f64,
         /// Why it failed.
+        reason: String,
+    },
+    /// `meta.json` holds a value that cannot be trusted (the field and the way past it named).
+    #[error("meta.json: {reason}")]
+    BadMeta {
+        /// What is wrong and what to do.
         reason: String,
     },
     /// The input cannot produce the requested output (e.g. no calibration for joint angles).

@@ -457,3 +457,227 @@ fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
         .collect();
     assert!(left.is_empty(), "{left:?}");
 }
+
+/// `export … -f sto` of the synthetic session in `d` into `out` (no calibration needed).
+fn export_sto(d: &str, out: &str) -> Output {
+    armcap(&[
+        "export",
+        d,
+        "-f",
+        "sto",
+        "--heading",
+        "shared",
+        "--from",
+        "0",
+        "-o",
+        out,
+    ])
+}
+
+fn is_link(p: &Path) -> bool {
+    std::fs::symlink_metadata(p).is_ok_and(|m| m.file_type().is_symlink())
+}
+
+#[test]
+fn an_output_through_a_symlink_writes_its_target_and_keeps_the_link() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    session(
+        &dir,
+        &(0..300).map(|k| f64::from(k) * 0.01).collect::<Vec<_>>(),
+    );
+    let d = dir.to_str().expect("utf-8");
+    let sub = tmp.path().join("sub");
+    std::fs::create_dir(&sub).expect("mkdir");
+    // An existing target, a dangling one, a relative one, and a link to a link.
+    std::fs::write(sub.join("old.sto"), "old").expect("old");
+    let cases = [
+        (
+            "to-existing",
+            sub.join("old.sto").to_string_lossy().into_owned(),
+        ),
+        (
+            "to-missing",
+            sub.join("new.sto").to_string_lossy().into_owned(),
+        ),
+        ("to-relative", "sub/rel.sto".to_owned()),
+        (
+            "to-link",
+            tmp.path()
+                .join("to-existing")
+                .to_string_lossy()
+                .into_owned(),
+        ),
+    ];
+    for (link, to) in &cases {
+        std::os::unix::fs::symlink(to, tmp.path().join(link)).expect("symlink");
+    }
+    for (link, _) in &cases {
+        let path = tmp.path().join(link);
+        let o = export_sto(d, path.to_str().expect("utf-8"));
+        assert!(o.status.success(), "{link}: {}", stderr(&o));
+        assert!(is_link(&path), "{link} is still a symlink");
+        let text = std::fs::read_to_string(&path).expect("read through the link");
+        assert!(text.contains("endheader"), "{link}: {text:.80}");
+    }
+    for written in ["old.sto", "new.sto", "rel.sto"] {
+        let m = std::fs::symlink_metadata(sub.join(written)).expect("target exists");
+        assert!(m.is_file(), "{written} is the regular file behind the link");
+    }
+    // `fuse` and `process` follow the same rule.
+    let raw = tmp.path().join("raw.csv");
+    let mut rows = String::from("t,gx,gy,gz,ax,ay,az\n");
+    for k in 0..50 {
+        rows.push_str(&format!("{},0,0,0,0,0,9.81\n", f64::from(k) * 0.01));
+    }
+    std::fs::write(&raw, rows).expect("raw");
+    let link = tmp.path().join("fused-link");
+    std::os::unix::fs::symlink(sub.join("fused.csv"), &link).expect("symlink");
+    let o = armcap(&[
+        "fuse",
+        raw.to_str().expect("utf-8"),
+        "--mode",
+        "6d",
+        "-o",
+        link.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(is_link(&link) && sub.join("fused.csv").is_file());
+    let link = tmp.path().join("processed-link");
+    std::os::unix::fs::symlink(sub.join("processed.csv"), &link).expect("symlink");
+    let o = armcap(&[
+        "process",
+        d,
+        "--calibrate",
+        "tpose@1",
+        "--torso-forward",
+        "+x",
+        "-o",
+        link.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(is_link(&link) && sub.join("processed.csv").is_file());
+    let left: Vec<_> = std::fs::read_dir(&sub)
+        .expect("ls")
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn an_output_to_this_process_s_own_stdout_goes_through_the_descriptor() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    session(
+        &dir,
+        &(0..300).map(|k| f64::from(k) * 0.01).collect::<Vec<_>>(),
+    );
+    let d = dir.to_str().expect("utf-8");
+    // A link of the test's own to /dev/stdout: if the rule broke, this link would be replaced,
+    // never the system's /dev/stdout.
+    let link = tmp.path().join("stdout-link");
+    std::os::unix::fs::symlink("/dev/stdout", &link).expect("symlink");
+    let out = tmp.path().join("out.sto");
+    let bin = env!("CARGO_BIN_EXE_armcap");
+    for (target, redirect, keep) in [
+        (link.to_string_lossy().into_owned(), ">", ""),
+        ("/dev/fd/1".to_owned(), ">", ""),
+        ("/proc/self/fd/1".to_owned(), ">>", "kept line\n"),
+    ] {
+        std::fs::write(&out, keep).expect("reset");
+        let sh = format!(
+            "ARMCAP_NO_USER_CONFIG=1 {bin} export {d} -f sto --heading shared --from 0 -o {target} {redirect} {}",
+            out.display()
+        );
+        let o = Command::new("bash")
+            .args(["-c", &sh])
+            .output()
+            .expect("bash");
+        assert!(o.status.success(), "{target}: {}", stderr(&o));
+        let text = std::fs::read_to_string(&out).expect("out");
+        assert!(text.starts_with(keep), "{target}: {text:.80}");
+        assert!(text.contains("endheader"), "{target}: {text:.80}");
+        assert!(
+            text.lines().count() > 250,
+            "{target}: the whole file arrived"
+        );
+    }
+    assert!(is_link(&link), "the link to /dev/stdout is still a link");
+    assert!(is_link(Path::new("/dev/stdout")));
+}
+
+#[test]
+fn an_output_never_replaces_a_file_of_the_session_it_reads() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    session(
+        &dir,
+        &(0..300).map(|k| f64::from(k) * 0.01).collect::<Vec<_>>(),
+    );
+    let d = dir.to_str().expect("utf-8");
+    let snapshot = || -> Vec<(String, Vec<u8>)> {
+        let mut files: Vec<_> = std::fs::read_dir(&dir)
+            .expect("ls")
+            .filter_map(Result::ok)
+            .map(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                (name, std::fs::read(e.path()).expect("read"))
+            })
+            .collect();
+        files.sort();
+        files
+    };
+    let before = snapshot();
+    assert!(before.iter().any(|(n, _)| n == "raw.bin"));
+    std::fs::hard_link(dir.join("samples.csv"), tmp.path().join("hard.csv")).expect("hard link");
+    std::os::unix::fs::symlink(dir.join("raw.bin"), tmp.path().join("soft.bin")).expect("link");
+    let targets: Vec<String> = [
+        "raw.bin",
+        "samples.csv",
+        "meta.json",
+        "events.jsonl",
+        "summary.json",
+    ]
+    .iter()
+    .map(|f| format!("{d}/{f}"))
+    .chain([format!("{d}/./../s/meta.json")])
+    .chain(["hard.csv", "soft.bin"].map(|f| tmp.path().join(f).to_string_lossy().into_owned()))
+    .collect();
+    for t in &targets {
+        let o = export_sto(d, t);
+        assert_eq!(o.status.code(), Some(1), "export -o {t}: {}", stderr(&o));
+        assert!(stderr(&o).contains("session being read"), "{}", stderr(&o));
+        let o = armcap(&["process", d, "--calibrate", "tpose@1", "-o", t]);
+        assert_eq!(o.status.code(), Some(1), "process -o {t}: {}", stderr(&o));
+        assert!(stderr(&o).contains("session being read"), "{}", stderr(&o));
+        let o = armcap(&["fuse", d, "--mode", "6d", "-o", t]);
+        assert_eq!(o.status.code(), Some(1), "fuse -o {t}: {}", stderr(&o));
+        assert!(stderr(&o).contains("session being read"), "{}", stderr(&o));
+    }
+    assert_eq!(snapshot(), before, "the session is untouched");
+    // A new file inside the session directory is fine, and the session still opens.
+    let o = export_sto(d, &format!("{d}/export.sto"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    // process IN.csv never writes over its input, whatever name leads to it.
+    let input = tmp.path().join("in.csv");
+    std::fs::copy(dir.join("samples.csv"), &input).expect("copy");
+    let alias = tmp.path().join("alias.csv");
+    std::os::unix::fs::symlink(&input, &alias).expect("link");
+    let kept = std::fs::read(&input).expect("read");
+    for out in [&input, &alias] {
+        let o = armcap(&[
+            "process",
+            input.to_str().expect("utf-8"),
+            "--calibrate",
+            "tpose@1",
+            "--torso-forward",
+            "+x",
+            "-o",
+            out.to_str().expect("utf-8"),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains("the input file"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read(&input).expect("read"), kept);
+}

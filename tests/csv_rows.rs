@@ -432,3 +432,68 @@ fn process_of_a_csv_takes_the_configuration_files_under_its_flags() {
     );
     assert!(!PathBuf::from(&out).exists());
 }
+
+/// A run of more than 30 digits: a number printed in full instead of in `{:e}` form.
+fn has_long_number(s: &str) -> bool {
+    s.split(|c: char| !c.is_ascii_digit())
+        .any(|run| run.len() > 30)
+}
+
+#[test]
+fn an_absurd_time_in_a_users_csv_fails_at_its_line_unless_skip_invalid() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    // Both signs: the negative one once vanished without a count.
+    let bad = ["1e300,upper_arm,1,0,0,0", "-1e300,forearm,1,0,0,0"];
+    let input = tmp.path().join("in.csv");
+    std::fs::write(&input, user_csv(&bad)).expect("csv");
+    let out = tmp.path().join("out.csv");
+    let mut args = vec![
+        "process",
+        s(&input),
+        "-o",
+        s(&out),
+        "--calibrate",
+        "tpose@0.5",
+    ];
+    let o = armcap_in(tmp.path(), &args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("in.csv:62: t = 1e300 s is beyond"), "{err}");
+    assert!(!has_long_number(&err), "{err}");
+    assert!(!out.exists());
+    args.push("--skip-invalid");
+    let o = armcap_in(tmp.path(), &args);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("2 unusable row(s) skipped (first at line 62"),
+        "{err}"
+    );
+    assert!(!has_long_number(&err), "{err}");
+    let text = std::fs::read_to_string(&out).expect("out");
+    let times: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().expect("t").parse().expect("number"))
+        .collect();
+    assert_eq!(times.len(), STEPS, "one row per real instant");
+    assert!(times.iter().all(|t| (0.0..2.0).contains(t)), "{times:?}");
+    // fuse: the same rule for a raw CSV.
+    let mut raw = String::from("t,gx,gy,gz,ax,ay,az\n");
+    for k in 0..50 {
+        let _ = writeln!(raw, "{},0,0,0,0,0,9.81", f64::from(k) * 0.01);
+    }
+    raw.push_str("-1e300,0,0,0,0,0,9.81\n");
+    let input = tmp.path().join("raw.csv");
+    std::fs::write(&input, raw).expect("raw");
+    let mut args = vec!["fuse", s(&input), "--mode", "6d", "-o", s(&out)];
+    let o = armcap_in(tmp.path(), &args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("line 52") && err.contains("-1e300"), "{err}");
+    assert!(!has_long_number(&err), "{err}");
+    args.push("--skip-invalid");
+    let o = armcap_in(tmp.path(), &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("skipped 1"), "{}", stderr(&o));
+}

@@ -121,7 +121,7 @@ fn record(mode: Mode) -> Run {
 }
 
 fn replay(s: &Session) -> Vec<OutputFrame> {
-    let cfg = session_config(&s.meta, &ExportOptions::default());
+    let (cfg, _) = session_config(&s.meta, &ExportOptions::default()).expect("meta.json");
     let (timeline, notes) = recorded_timeline(s, &cfg).expect("timeline");
     assert!(
         notes.is_empty(),
@@ -166,7 +166,7 @@ fn compare(live: &[OutputFrame], other: &[OutputFrame]) -> (f64, usize) {
 
 fn check(mode: Mode) {
     let run = record(mode);
-    let cfg = session_config(&run.session.meta, &ExportOptions::default());
+    let (cfg, _) = session_config(&run.session.meta, &ExportOptions::default()).expect("meta.json");
     let causal = OfflineOptions {
         causal: true,
         ..OfflineOptions::default()

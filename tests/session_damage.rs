@@ -123,3 +123,162 @@ fn a_damaged_time_in_samples_csv_is_skipped_and_named() {
         "every instant but the edges: {rows}"
     );
 }
+
+/// `meta.json` of `dir` with `edit` applied to its JSON.
+fn edit_meta(dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
+    let path = dir.join("meta.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("meta")).expect("json");
+    edit(&mut v);
+    std::fs::write(&path, serde_json::to_string_pretty(&v).expect("json")).expect("write");
+}
+
+/// A run of more than 30 digits: a number printed in full instead of in `{:e}` form.
+fn has_long_number(s: &str) -> bool {
+    s.split(|c: char| !c.is_ascii_digit())
+        .any(|run| run.len() > 30)
+}
+
+#[test]
+fn a_damaged_meta_json_is_refused_with_the_field_named_and_a_flag_gets_past_it() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let clean = tmp.path().join("clean");
+    // A session the binary recorded itself: its meta.json holds the configuration snapshot.
+    let o = Command::new(env!("CARGO_BIN_EXE_armcap"))
+        .args([
+            "record",
+            "--port",
+            "sim",
+            "--duration",
+            "3",
+            "-o",
+            s(&clean),
+        ])
+        .env("ARMCAP_NO_USER_CONFIG", "1")
+        .current_dir(tmp.path())
+        .output()
+        .expect("record");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lengths = "0.2,0.18,0.3,0.25";
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit, &str, &[&str]); 8] = [
+        (
+            "a snapshot that does not parse",
+            |v| v["config_toml"] = "[body\nside = ".into(),
+            "config_toml",
+            &[],
+        ),
+        (
+            "a snapshot that does not validate",
+            |v| {
+                let t = v["config_toml"].as_str().expect("toml").to_owned();
+                let t = t.replace("segments_m = [", "segments_m = [1e300, ");
+                v["config_toml"] = t.into();
+            },
+            "body.segments_m",
+            &[],
+        ),
+        (
+            "an absurd length",
+            |v| v["segment_lengths_m"][0] = 1e300.into(),
+            "1e300",
+            &["--segments", lengths],
+        ),
+        (
+            "a negative length",
+            |v| v["segment_lengths_m"][2] = (-0.3).into(),
+            "L3 = -0.3 m",
+            &["--segments", lengths],
+        ),
+        (
+            "no such side",
+            |v| v["side"] = "middle".into(),
+            "side",
+            &["--side", "right"],
+        ),
+        (
+            "no such heading mode",
+            |v| v["heading"] = "sideways".into(),
+            "heading",
+            &["--heading", "shared"],
+        ),
+        (
+            "no such segment",
+            |v| v["sensors"]["2"] = "elbow".into(),
+            "sensors: id 2",
+            &[],
+        ),
+        (
+            "a side the snapshot contradicts",
+            |v| v["side"] = "left".into(),
+            "says right",
+            &["--side", "left"],
+        ),
+    ];
+    for (what, edit, named, way_out) in cases {
+        let dir = tmp.path().join("damaged");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir(&dir).expect("mkdir");
+        for f in std::fs::read_dir(&clean)
+            .expect("ls")
+            .filter_map(Result::ok)
+        {
+            std::fs::copy(f.path(), dir.join(f.file_name())).expect("copy");
+        }
+        edit_meta(&dir, edit);
+        let out = tmp.path().join("o.sto");
+        let _ = std::fs::remove_file(&out);
+        let base = ["export", s(&dir), "--from", "0", "-f", "sto", "-o", s(&out)];
+        let o = armcap(&[&base[..], &["--heading", "shared"]].concat());
+        let err = stderr(&o);
+        if what == "no such heading mode" {
+            // --heading shared is already the way past it; without the flag it is refused.
+            assert!(o.status.success(), "{what}: {err}");
+            let o = armcap(&base);
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+            assert!(
+                err.contains("meta.json") && err.contains(named),
+                "{what}: {err}"
+            );
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+        assert!(err.contains("meta.json"), "{what}: {err}");
+        assert!(err.contains(named), "{what}: expected `{named}` in {err}");
+        assert!(!has_long_number(&err), "{what}: {err}");
+        assert!(!out.exists(), "{what}: nothing written");
+        if !way_out.is_empty() {
+            let o = armcap(&[&base[..], &["--heading", "shared"], way_out].concat());
+            assert!(
+                o.status.success(),
+                "{what} with {way_out:?}: {}",
+                stderr(&o)
+            );
+            assert!(out.exists());
+        }
+    }
+    // A replay refuses it the same way, naming the field.
+    let dir = tmp.path().join("damaged");
+    edit_meta(&dir, |v| v["side"] = "middle".into());
+    let o = Command::new(env!("CARGO_BIN_EXE_armcap"))
+        .args(["--replay", s(&dir), "--headless", "--duration", "1"])
+        .env("ARMCAP_NO_USER_CONFIG", "1")
+        .current_dir(tmp.path())
+        .output()
+        .expect("replay");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("side"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_session_that_does_not_exist_is_named_as_such() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let missing = tmp.path().join("nonexist");
+    let o = armcap(&["export", s(&missing), "-f", "sto", "-o", "-"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+    let o = armcap(&["--replay", s(&missing), "--headless", "--duration", "1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+}

@@ -181,10 +181,13 @@ pub fn exercise(dir: &Path) {
     check_raw_accounting(&session);
     let _ = session.events();
     let _ = session.samples_with_report();
-    let cfg = armcap::engine::export::session_config(
+    // A meta.json that cannot be trusted is refused (with the field named), never run.
+    let Ok((cfg, _)) = armcap::engine::export::session_config(
         &session.meta,
         &armcap::engine::export::ExportOptions::default(),
-    );
+    ) else {
+        return;
+    };
     if let Ok(run) = run_session(&session, &cfg, &OfflineOptions::default()) {
         assert!(
             run.frames.windows(2).all(|w| w[0].t_s <= w[1].t_s),

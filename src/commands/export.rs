@@ -3,18 +3,19 @@
 //!
 //! Owns the command's flags and the output file: written to a temporary name beside the target
 //! and renamed into place, so a failed export never leaves a file that looks complete. Must not
-//! know the formats (that is [`crate::recording::export`]).
+//! know the formats (that is [`crate::engine::export`]).
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 
+use super::output::Protected;
 use crate::calibration::{HeadingMode, Pose};
 use crate::engine::export::{ExportOptions, Format, export_session};
 use crate::fusion::Mode;
 use crate::kinematics::Side;
-use crate::recording::session::Session;
+use crate::recording::session::{SESSION_FILES, Session};
 use crate::recording::sto;
 
 /// `--format` values.
@@ -109,14 +110,22 @@ pub fn parse_segments(s: &str) -> Result<[f64; 4], String> {
     <[f64; 4]>::try_from(v).map_err(|_| format!("`{s}`: expected four lengths in metres"))
 }
 
-/// Write `text` to `path` by [`super::output::write_output`]'s rules (`-` = stdout; a FIFO or
-/// a device in place; else a temporary file renamed into place).
-pub fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
-    super::output::write_output(path, |w| Ok(w.write_all(text.as_bytes())?))
+/// Write `text` to `path` by [`super::output::write_output`]'s rules (`-` = stdout; links
+/// resolved; a FIFO or a device in place; else a temporary file renamed into place; never over
+/// what `protected` holds).
+pub fn write_atomically(path: &Path, protected: &Protected, text: &str) -> anyhow::Result<()> {
+    super::output::write_output(path, protected, |w| Ok(w.write_all(text.as_bytes())?))
+}
+
+/// What an export of the session in `dir` must not write over.
+pub fn session_inputs(dir: &Path) -> Protected {
+    Protected::none().session(dir, SESSION_FILES)
 }
 
 /// Run `armcap export`.
 pub fn run(args: ExportArgs) -> anyhow::Result<()> {
+    let inputs = session_inputs(&args.dir);
+    super::output::check(&args.output, &inputs)?;
     let session = Session::open(&args.dir)?;
     let format = match args.format {
         FormatArg::Csv => Format::Csv,
@@ -146,9 +155,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     for n in notes {
         eprintln!("armcap export: {n}");
     }
-    write_atomically(&args.output, &text)?;
+    write_atomically(&args.output, &inputs, &text)?;
     if format == Format::Sto {
-        let cfg = crate::engine::export::session_config(&session.meta, &opts);
+        let (cfg, _) = crate::engine::export::session_config(&session.meta, &opts)?;
         let hint = sto::opensense_hint(&text, &cfg.calibration.torso_forward_axis);
         eprintln!("armcap export: {hint}");
     }

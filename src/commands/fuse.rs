@@ -75,6 +75,7 @@ struct FuseInput {
 
 /// Run `armcap fuse`.
 pub fn run(args: FuseArgs) -> anyhow::Result<()> {
+    super::output::check(&args.output, &inputs_of(&args))?;
     let input = read_input(&args).with_context(|| format!("reading {}", args.input.display()))?;
     let name = args.input.display();
     for n in &input.notes {
@@ -376,13 +377,24 @@ fn fuse_offline(
     }
 }
 
+/// What `fuse` must not write over: its input file or session.
+fn inputs_of(args: &FuseArgs) -> super::output::Protected {
+    if args.input.is_dir() {
+        crate::commands::export::session_inputs(&args.input)
+    } else {
+        super::output::Protected::none().file(&args.input)
+    }
+}
+
 fn write_output(
     args: &FuseArgs,
     has_sensor: bool,
     samples: &[RawSample],
     quats: &[[f64; 4]],
 ) -> anyhow::Result<()> {
-    super::output::write_output(&args.output, |w| write_rows(w, has_sensor, samples, quats))
+    super::output::write_output(&args.output, &inputs_of(args), |w| {
+        write_rows(w, has_sensor, samples, quats)
+    })
 }
 
 fn write_rows(

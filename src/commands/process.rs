@@ -293,6 +293,8 @@ pub fn run(args: ProcessArgs) -> anyhow::Result<()> {
     if args.input.is_dir() {
         return run_session(&args);
     }
+    let inputs = super::output::Protected::none().file(&args.input);
+    super::output::check(&args.output, &inputs)?;
     let session_only = [
         (args.fusion.is_some(), "--fusion"),
         (args.offline, "--offline"),
@@ -308,7 +310,7 @@ pub fn run(args: ProcessArgs) -> anyhow::Result<()> {
     let text = fs::read_to_string(&args.input)
         .with_context(|| format!("reading {}", args.input.display()))?;
     let name = args.input.display().to_string();
-    let summary = write_atomically(&args.output, |out| {
+    let summary = write_atomically(&args.output, &inputs, |out| {
         process_text(&text, &name, &options, out)
     })?;
     report(&summary, &args.output);
@@ -432,6 +434,8 @@ fn run_session(args: &ProcessArgs) -> anyhow::Result<()> {
     if let Some(r) = args.rate.filter(|r| !(r.is_finite() && *r > 0.0)) {
         anyhow::bail!("--rate {r}: expected a positive number of Hz");
     }
+    let inputs = crate::commands::export::session_inputs(&args.input);
+    super::output::check(&args.output, &inputs)?;
     let session = crate::recording::session::Session::open(&args.input)?;
     let subject = process_subject(args)?;
     if let Some(p) = &subject {
@@ -441,10 +445,9 @@ fn run_session(args: &ProcessArgs) -> anyhow::Result<()> {
             p.name
         );
     }
-    let recorded = crate::engine::export::session_config(&session.meta, &ExportOptions::default());
     let base = subject
         .as_ref()
-        .map_or(recorded.body.segments_m, |p| p.segments_m);
+        .map_or(session.meta.segment_lengths_m, |p| p.segments_m);
     let lengths_given = subject.is_some() || args.height.is_some() || args.segments.is_some();
     let opts = ExportOptions {
         calibrate: args.calibrate.iter().map(|c| (c.pose, c.t_s)).collect(),
@@ -467,7 +470,7 @@ fn run_session(args: &ProcessArgs) -> anyhow::Result<()> {
         eprintln!("armcap process: {n}");
     }
     let rows = text.lines().count().saturating_sub(1);
-    crate::commands::export::write_atomically(&args.output, &text)?;
+    crate::commands::export::write_atomically(&args.output, &inputs, &text)?;
     eprintln!(
         "armcap process: {rows} rows from session {} → {}",
         args.input.display(),
@@ -553,9 +556,10 @@ fn report(summary: &ProcessSummary, output: &Path) {
 /// Write through `produce` to `path` by [`super::output::write_output`]'s rules.
 fn write_atomically<T>(
     path: &Path,
+    protected: &super::output::Protected,
     produce: impl FnOnce(&mut super::output::Sink) -> Result<T, ProcessError>,
 ) -> anyhow::Result<T> {
-    super::output::write_output(path, |w| produce(w).map_err(anyhow::Error::from))
+    super::output::write_output(path, protected, |w| produce(w).map_err(anyhow::Error::from))
 }
 
 /// Process CSV `text` (named `file` in errors) into `out`. The same path as the live monitor:
@@ -793,6 +797,7 @@ fn parse_row(
         )));
     }
     let t_s = number(fields[0], "t").map_err(RowError::Malformed)?;
+    crate::input::check_sample_time(t_s).map_err(RowError::Malformed)?;
     let name = fields[1];
     let segment = segment_of(name, aliases).ok_or_else(|| {
         RowError::Malformed(format!(

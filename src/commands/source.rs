@@ -27,17 +27,19 @@ use crate::sim::SimConnector;
 pub fn replay_config(dir: &Path, live: &Config, args: &SourceArgs) -> anyhow::Result<Config> {
     let session =
         Session::open(dir).with_context(|| format!("cannot open session {}", dir.display()))?;
-    let recorded = crate::engine::export::ExportOptions::default();
-    let recorded = crate::engine::export::session_config(&session.meta, &recorded);
+    let recorded = session.meta.segment_lengths_m;
     let opts = crate::engine::export::ExportOptions {
         side: args.side,
         heading: args.heading,
-        segments_m: (args.height.is_some() || args.segments.is_some()).then(|| {
-            super::args::resolve_lengths(recorded.body.segments_m, args.height, args.segments)
-        }),
+        segments_m: (args.height.is_some() || args.segments.is_some())
+            .then(|| super::args::resolve_lengths(recorded, args.height, args.segments)),
         ..crate::engine::export::ExportOptions::default()
     };
-    let mut cfg = crate::engine::export::session_config(&session.meta, &opts);
+    let (mut cfg, notes) = crate::engine::export::session_config(&session.meta, &opts)
+        .with_context(|| format!("cannot replay session {}", dir.display()))?;
+    for n in notes {
+        log::warn!("{}: {n}", dir.display());
+    }
     cfg.ui = live.ui.clone();
     Ok(cfg)
 }

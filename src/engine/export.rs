@@ -88,20 +88,71 @@ pub struct ExportOptions {
     pub causal: bool,
 }
 
-/// The configuration a session was recorded with (its snapshot, else defaults plus its
-/// metadata), with `opts` applied on top.
-pub fn session_config(meta: &SessionMeta, opts: &ExportOptions) -> Config {
-    let path = std::path::Path::new("meta.json:config_toml");
-    let mut cfg = crate::config::parse(path, &meta.config_toml).unwrap_or_else(|_| {
+/// The configuration a session was recorded with, checked, with `opts` applied on top, and
+/// what the operator should know about where it came from.
+///
+/// `meta.json` is checked as input, never trusted: its side, heading, segment lengths and
+/// sensor map must be valid values, its configuration snapshot (`config_toml`) must parse and
+/// validate and agree with them. What fails is refused with the field named; a flag that
+/// overrides the field (`--side`, `--heading`, `--segments`) is the way past it. A session
+/// without a snapshot runs on the built-in defaults with its own body fields, and says so.
+pub fn session_config(
+    meta: &SessionMeta,
+    opts: &ExportOptions,
+) -> Result<(Config, Vec<String>), RecordingError> {
+    let bad = |reason: String| RecordingError::BadMeta { reason };
+    let side = match opts.side {
+        Some(s) => s,
+        None => meta
+            .side
+            .parse::<Side>()
+            .map_err(|e| bad(format!("side: {e} (pass --side right|left to choose one)")))?,
+    };
+    let heading = match opts.heading {
+        Some(h) => h,
+        None => meta.heading.parse::<HeadingMode>().map_err(|e| {
+            bad(format!(
+                "heading: {e} (pass --heading shared|independent to choose one)"
+            ))
+        })?,
+    };
+    let lengths = opts.segments_m.unwrap_or(meta.segment_lengths_m);
+    checked_lengths(lengths).map_err(|why| {
+        bad(format!(
+            "segment_lengths_m: {why} (pass --segments L1,L2,L3,L4 to give them)"
+        ))
+    })?;
+    for (id, name) in &meta.sensors {
+        name.parse::<crate::kinematics::Segment>()
+            .map_err(|e| bad(format!("sensors: id {id}: {e}")))?;
+    }
+    let mut notes = Vec::new();
+    let mut cfg = if meta.config_toml.trim().is_empty() {
+        notes.push(
+            "meta.json holds no configuration snapshot: the built-in defaults apply, with the \
+             session's side, heading, segment lengths and sensor map"
+                .to_string(),
+        );
         let mut c = Config::default();
-        c.body.segments_m = meta.segment_lengths_m;
-        c.body.side = meta.side.parse().unwrap_or_default();
-        c.calibration.heading = meta.heading.parse().unwrap_or_default();
+        c.body.side = side;
+        c.calibration.heading = heading;
+        c.body.segments_m = lengths;
+        c.sensors = sensors_of(meta, &c);
         c
-    });
-    cfg.body.side = opts.side.unwrap_or(cfg.body.side);
-    cfg.calibration.heading = opts.heading.unwrap_or(cfg.calibration.heading);
-    cfg.body.segments_m = opts.segments_m.unwrap_or(cfg.body.segments_m);
+    } else {
+        let path = std::path::Path::new("meta.json:config_toml");
+        let c = crate::config::parse(path, &meta.config_toml).map_err(|e| {
+            bad(format!(
+                "the configuration it was recorded with is damaged: {e}; repair meta.json or \
+                 record the session again"
+            ))
+        })?;
+        agree(meta, &c, opts)?;
+        c
+    };
+    cfg.body.side = side;
+    cfg.calibration.heading = heading;
+    cfg.body.segments_m = lengths;
     if let Some(a) = &opts.torso_forward {
         cfg.calibration.torso_forward_axis = a.clone();
     }
@@ -109,7 +160,81 @@ pub fn session_config(meta: &SessionMeta, opts: &ExportOptions) -> Config {
     if opts.heading_correction.is_some() {
         cfg.calibration.heading_correction = opts.heading_correction;
     }
-    cfg
+    Ok((cfg, notes))
+}
+
+/// Longest segment a body can have, m (the configuration's bound on `body.segments_m`).
+const MAX_SEGMENT_M: f64 = 2.0;
+
+/// Segment lengths a body can have: finite, in (0, [`MAX_SEGMENT_M`]).
+fn checked_lengths(l: [f64; 4]) -> Result<(), String> {
+    match l
+        .iter()
+        .position(|v| !(v.is_finite() && *v > 0.0 && *v < MAX_SEGMENT_M))
+    {
+        None => Ok(()),
+        Some(i) => Err(format!(
+            "L{} = {} m is not a length in (0, {MAX_SEGMENT_M}) m",
+            i + 1,
+            crate::input::shown(l[i])
+        )),
+    }
+}
+
+/// The sensor map of `meta` as configuration entries (every other field from `base`'s).
+fn sensors_of(meta: &SessionMeta, base: &Config) -> Vec<crate::config::SensorConfig> {
+    let fusion = base.sensors.first().map(|s| s.fusion).unwrap_or_default();
+    meta.sensors
+        .iter()
+        .map(|(id, name)| crate::config::SensorConfig {
+            id: *id,
+            segment: name.clone(),
+            fusion,
+        })
+        .collect()
+}
+
+/// `meta.json`'s own fields must say what its snapshot says (one recorder writes both; a
+/// difference is damage or a hand edit, and neither can be preferred silently).
+fn agree(meta: &SessionMeta, c: &Config, opts: &ExportOptions) -> Result<(), RecordingError> {
+    let differ = |field: &str, own: String, snap: String, flag: &str| RecordingError::BadMeta {
+        reason: format!(
+            "{field} is {own} but the configuration it was recorded with says {snap} (a \
+             damaged or edited file; pass {flag} to choose)"
+        ),
+    };
+    if opts.side.is_none() && meta.side != c.body.side.name() {
+        return Err(differ(
+            "side",
+            meta.side.clone(),
+            c.body.side.to_string(),
+            "--side",
+        ));
+    }
+    if opts.heading.is_none() && meta.heading != c.calibration.heading.to_string() {
+        let snap = c.calibration.heading.to_string();
+        return Err(differ("heading", meta.heading.clone(), snap, "--heading"));
+    }
+    if opts.segments_m.is_none() && meta.segment_lengths_m != c.body.segments_m {
+        let show = |l: [f64; 4]| l.map(crate::input::shown).join(",");
+        let (own, snap) = (show(meta.segment_lengths_m), show(c.body.segments_m));
+        return Err(differ("segment_lengths_m", own, snap, "--segments"));
+    }
+    let snap: std::collections::BTreeMap<u8, String> = c
+        .sensors
+        .iter()
+        .map(|s| (s.id, s.segment.clone()))
+        .collect();
+    if meta.sensors != snap {
+        return Err(RecordingError::BadMeta {
+            reason: format!(
+                "sensors {:?} differ from the configuration it was recorded with ({snap:?}): a \
+                 damaged or edited file",
+                meta.sensors
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Run `session` through the engine for `opts`.
@@ -117,7 +242,7 @@ pub fn run(
     session: &Session,
     opts: &ExportOptions,
 ) -> Result<(Config, OfflineRun), RecordingError> {
-    let cfg = session_config(&session.meta, opts);
+    let (cfg, notes) = session_config(&session.meta, opts)?;
     let offline = OfflineOptions {
         calibrate: opts.calibrate.clone(),
         sampling: opts.rate_hz.map(|rate_hz| Sampling::Grid { rate_hz }),
@@ -125,7 +250,8 @@ pub fn run(
         offline_fusion: opts.offline_fusion,
         causal: opts.causal,
     };
-    let run = run_session(session, &cfg, &offline)?;
+    let mut run = run_session(session, &cfg, &offline)?;
+    run.notes.splice(0..0, notes);
     Ok((cfg, run))
 }
 
@@ -138,9 +264,9 @@ pub fn export_session(
 ) -> Result<(String, Vec<String>), RecordingError> {
     let mut out = String::new();
     if format == Format::Osim {
-        let cfg = session_config(&session.meta, opts);
+        let (cfg, notes) = session_config(&session.meta, opts)?;
         crate::recording::osim::write_osim(&mut out, &crate::pipeline::body_model(&cfg));
-        return Ok((out, Vec::new()));
+        return Ok((out, notes));
     }
     let (cfg, run) = run(session, opts)?;
     if format.needs_calibration() && run.timeline.is_none() {

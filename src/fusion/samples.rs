@@ -136,7 +136,7 @@ pub fn read_raw<R: BufRead>(reader: R, skip_bad: bool) -> Result<RawSamples, Sam
     Ok(out)
 }
 
-/// A number; only `t` must be finite here. A non-finite or impossible channel value parses, and
+/// A number; only `t` is checked here ([`crate::input::check_sample_time`]). A non-finite or impossible channel value parses, and
 /// is then refused as a sample by [`super::validity::check_raw`] (skipped and counted by the
 /// caller), the same rule as everywhere else.
 fn parse_field(cell: &str, name: &str) -> Result<f64, String> {
@@ -144,11 +144,10 @@ fn parse_field(cell: &str, name: &str) -> Result<f64, String> {
         .trim()
         .parse()
         .map_err(|_| format!("{name}: not a number: {cell:?}"))?;
-    if v.is_finite() || name != "t" {
-        Ok(v)
-    } else {
-        Err(format!("{name}: not finite: {cell:?}"))
+    if name == "t" {
+        crate::input::check_sample_time(v)?;
     }
+    Ok(v)
 }
 
 fn parse_raw_row(line: &str, has_sensor: bool, has_mag: bool) -> Result<RawSample, String> {

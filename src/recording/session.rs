@@ -35,6 +35,16 @@ pub const SAMPLES_FILE: &str = "samples.csv";
 pub const EVENTS_FILE: &str = "events.jsonl";
 /// Written only when a recording stops cleanly.
 pub const SUMMARY_FILE: &str = "summary.json";
+/// Every file name a session directory owns: an output must never replace one of these in a
+/// session being read, even one not written yet (`summary.json` marks a clean stop).
+pub const SESSION_FILES: &[&str] = &[
+    META_FILE,
+    META_TMP_FILE,
+    RAW_FILE,
+    SAMPLES_FILE,
+    EVENTS_FILE,
+    SUMMARY_FILE,
+];
 /// First 8 bytes of `raw.bin`.
 pub const RAW_MAGIC: &[u8; 8] = b"ARMCRAW1";
 /// Bytes before a chunk's payload: f64 host time + u32 length.
@@ -84,19 +94,18 @@ pub struct SessionMeta {
 }
 
 impl SessionMeta {
-    /// Default segment lengths, metres (adult, right arm), used when a caller has no config.
-    pub const DEFAULT_SEGMENT_LENGTHS_M: [f64; 4] = [0.20, 0.18, 0.30, 0.25];
-
-    /// Metadata for a recording starting now, with the default sensor map and body.
+    /// Metadata for a recording starting now, with the default configuration's sensor map and
+    /// body (and no snapshot of it: the recorder fills in the one in force).
     pub fn new(source: &str, protocol: &str, start_host_time_s: f64) -> SessionMeta {
+        let defaults = crate::config::Config::default();
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs_f64())
             .unwrap_or(0.0);
-        let sensors = crate::kinematics::Segment::ALL
+        let sensors = defaults
+            .sensors
             .iter()
-            .enumerate()
-            .map(|(id, seg)| (id as u8, seg.name().to_string()))
+            .map(|s| (s.id, s.segment.clone()))
             .collect();
         SessionMeta {
             format_version: FORMAT_VERSION,
@@ -108,9 +117,9 @@ impl SessionMeta {
             protocol: protocol.to_string(),
             device: None,
             sensors,
-            segment_lengths_m: Self::DEFAULT_SEGMENT_LENGTHS_M,
-            side: "right".to_string(),
-            heading: "shared".to_string(),
+            segment_lengths_m: defaults.body.segments_m,
+            side: defaults.body.side.to_string(),
+            heading: defaults.calibration.heading.to_string(),
             config_toml: String::new(),
             subject: None,
         }
@@ -526,6 +535,9 @@ impl Session {
     /// Open a session directory (read-only; works on a session cut short by a crash).
     pub fn open(dir: &Path) -> Result<Session, RecordingError> {
         let meta_path = dir.join(META_FILE);
+        if !dir.exists() {
+            return Err(RecordingError::Missing { path: dir.into() });
+        }
         if !meta_path.exists() {
             return Err(RecordingError::NotASession { path: dir.into() });
         }
@@ -843,9 +855,7 @@ impl SkippedRows {
 /// with NaN itself (a damaged frame's values, as received); they are skipped and counted, never
 /// an error and never fed on.
 pub fn check_sample_row(row: &SampleRow) -> Result<(), String> {
-    if !row.t_s.is_finite() {
-        return Err(format!("t {} is not finite", row.t_s));
-    }
+    crate::input::check_sample_time(row.t_s)?;
     let s = &row.sample;
     if let Some(q) = s.quat_wxyz
         && !q.iter().all(|x| x.is_finite())
@@ -874,9 +884,15 @@ pub struct RowTimes {
 impl RowTimes {
     /// Check the next row's time; a usable one becomes the reference.
     pub fn check(&mut self, t_s: f64) -> Result<(), String> {
+        crate::input::check_sample_time(t_s)?;
         if let Some(p) = self.prev {
             if t_s < p - MAX_ROW_STEP_BACK_S || t_s > p + MAX_CHUNK_TIME_STEP_S {
-                return Err(format!("t {t_s} jumps from {p} (a damaged time)"));
+                let show = crate::input::shown;
+                return Err(format!(
+                    "t {} jumps from {} (a damaged time)",
+                    show(t_s),
+                    show(p)
+                ));
             }
         }
         if t_s.is_finite() {
@@ -963,11 +979,11 @@ fn header_at(w: &mut Window, off: u64) -> std::io::Result<Option<(f64, usize)>> 
 }
 
 /// A header that could follow a chunk at time `prev_t` (`-∞` before the first chunk: any
-/// finite time).
+/// sample time, [`crate::input::check_sample_time`]).
 fn plausible(t: f64, len: usize, prev_t: f64) -> bool {
     let step_ok =
         prev_t == f64::NEG_INFINITY || (t >= prev_t && t - prev_t <= MAX_CHUNK_TIME_STEP_S);
-    t.is_finite() && step_ok && len <= MAX_CHUNK_BYTES
+    crate::input::check_sample_time(t).is_ok() && step_ok && len <= MAX_CHUNK_BYTES
 }
 
 /// How the chunk starting at an offset fits.
