@@ -14,6 +14,7 @@ mod capture;
 mod guided;
 pub mod plausibility;
 mod solve;
+mod timeline;
 
 use std::fmt;
 use std::str::FromStr;
@@ -30,6 +31,7 @@ pub use guided::{GuidedCalibration, GuidedKind, GuidedOutcome, GuidedSettings, P
 pub use solve::{
     Calibration, CalibrationMethod, CalibrationQuality, SolveError, solve_tpose, solve_tpose_npose,
 };
+pub use timeline::Timeline;
 
 /// What a guided calibration (or the guided sensor assignment) asks of the subject: said on
 /// screen, and sent to the device as a CUE frame ([`crate::protocol::frame::encode_cue`]) that

@@ -232,6 +232,34 @@ impl Default for Config {
     }
 }
 
+impl Config {
+    /// The body model of the `[body]` table.
+    pub fn body_model(&self) -> crate::kinematics::BodyModel {
+        crate::kinematics::BodyModel {
+            side: self.body.side,
+            lengths: crate::kinematics::SegmentLengths::from_array(self.body.segments_m),
+        }
+    }
+
+    /// Calibration settings of the `[calibration]` table.
+    pub fn calibration_settings(&self) -> crate::calibration::Settings {
+        let axis = match self.calibration.torso_forward_axis.as_str() {
+            "+x" => glam::DVec3::X,
+            "-x" => glam::DVec3::NEG_X,
+            "+y" => glam::DVec3::Y,
+            "-y" => glam::DVec3::NEG_Y,
+            "-z" => glam::DVec3::NEG_Z,
+            _ => glam::DVec3::Z,
+        };
+        crate::calibration::Settings {
+            torso_forward_axis: axis,
+            heading_mode: self.calibration.heading,
+            stillness_threshold_deg: self.calibration.stillness_deg,
+            window_half_s: self.calibration.window_s / 2.0,
+        }
+    }
+}
+
 /// A configuration error: which file, which key, which line, and why.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {

@@ -107,7 +107,7 @@ impl Default for EngineOptions {
 /// A replayed session's recorded calibrations, followed as the playhead passes them.
 #[derive(Clone, Debug)]
 struct Follow {
-    timeline: offline::Timeline,
+    timeline: crate::calibration::Timeline,
     adopted: Option<usize>,
 }
 
@@ -215,12 +215,12 @@ impl Engine {
     /// order, if the source is the built-in simulator.
     pub fn truth(&self) -> Option<(f64, [f64; 5])> {
         let (t, a) = self.probe.as_ref()?.get()?;
-        Some((t, harness::truth_values(&a)))
+        Some((t, a.values()))
     }
 
     /// Follow a replayed session's recorded calibrations as the playhead passes them (until
     /// the operator calibrates).
-    pub fn follow_recorded(&mut self, timeline: offline::Timeline) {
+    pub fn follow_recorded(&mut self, timeline: crate::calibration::Timeline) {
         self.follow = Some(Follow {
             timeline,
             adopted: None,

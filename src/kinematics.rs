@@ -286,6 +286,17 @@ pub struct BodyModel {
     pub lengths: SegmentLengths,
 }
 
+/// The calibrated arm at one instant: what kinematics makes of the segment orientations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmState {
+    /// Calibrated segment orientations (world = body at the T-pose).
+    pub segments: SegmentOrientations,
+    /// Joint positions, metres.
+    pub positions: JointPositions,
+    /// Joint angles, degrees.
+    pub angles: JointAngles,
+}
+
 /// Orientation G_s of each segment in the world frame (world = body frame at the T-pose).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SegmentOrientations {

@@ -30,10 +30,7 @@ use crate::calibration::{self, Calibration, GuidedCalibration, GuidedOutcome};
 use crate::config::Config;
 use crate::fusion::magcal::MagCalibration;
 use crate::fusion::{self, FilterSeed, Mode};
-use crate::kinematics::{
-    BodyModel, JointAngles, JointPositions, Segment, SegmentLengths, SegmentOrientations, forward,
-    joint_angles, unit_quat_from_wxyz,
-};
+use crate::kinematics::{ArmState, BodyModel, Segment, forward, joint_angles, unit_quat_from_wxyz};
 use crate::protocol::{Message, SampleFlags};
 
 /// Fallback sample time for host fusion before the rate is known, s.
@@ -111,17 +108,6 @@ pub struct CalibrationRecord {
     pub quality: calibration::CalibrationQuality,
 }
 
-/// Result of the chain for the current instant.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Output {
-    /// Calibrated segment orientations (world = body at the T-pose).
-    pub segments: SegmentOrientations,
-    /// Joint positions, metres.
-    pub positions: JointPositions,
-    /// Joint angles, degrees.
-    pub angles: JointAngles,
-}
-
 /// A calibration in force, with when it was made.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ActiveCalibration<'a> {
@@ -165,38 +151,6 @@ pub struct Pipeline {
     setup_fault_at_s: Option<f64>,
 }
 
-/// Calibration settings from the `[calibration]` and `[body]` config tables.
-pub fn calibration_settings(cfg: &Config) -> calibration::Settings {
-    let axis = match cfg.calibration.torso_forward_axis.as_str() {
-        "+x" => glam::DVec3::X,
-        "-x" => glam::DVec3::NEG_X,
-        "+y" => glam::DVec3::Y,
-        "-y" => glam::DVec3::NEG_Y,
-        "-z" => glam::DVec3::NEG_Z,
-        _ => glam::DVec3::Z,
-    };
-    calibration::Settings {
-        torso_forward_axis: axis,
-        heading_mode: cfg.calibration.heading,
-        stillness_threshold_deg: cfg.calibration.stillness_deg,
-        window_half_s: cfg.calibration.window_s / 2.0,
-    }
-}
-
-/// The body model from the `[body]` config table.
-pub fn body_model(cfg: &Config) -> BodyModel {
-    let [l1, l2, l3, l4] = cfg.body.segments_m;
-    BodyModel {
-        side: cfg.body.side,
-        lengths: SegmentLengths {
-            l1_m: l1,
-            l2_m: l2,
-            l3_m: l3,
-            l4_m: l4,
-        },
-    }
-}
-
 impl Pipeline {
     /// A pipeline for `cfg`'s sensors, body and calibration settings.
     pub fn new(cfg: &Config) -> Self {
@@ -214,9 +168,9 @@ impl Pipeline {
             capture_s: cfg.calibration.window_s,
             ..calibration::GuidedSettings::DEFAULT
         };
-        let guided = GuidedCalibration::new(cfg.body.side, calibration_settings(cfg), timing);
+        let guided = GuidedCalibration::new(cfg.body.side, cfg.calibration_settings(), timing);
         Pipeline {
-            model: body_model(cfg),
+            model: cfg.body_model(),
             slots,
             health,
             guided,
@@ -636,11 +590,11 @@ impl Pipeline {
     }
 
     /// The calibrated arm now, if calibrated and every sensor has reported.
-    pub fn output(&self) -> Option<Output> {
+    pub fn output(&self) -> Option<ArmState> {
         let raw = self.raw_orientations()?;
         let mut segments = self.guided.current()?.apply(&raw);
         self.heading.apply(&mut segments);
-        Some(Output {
+        Some(ArmState {
             segments,
             positions: forward(&self.model, &segments),
             angles: joint_angles(&self.model, &segments),

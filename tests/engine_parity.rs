@@ -105,7 +105,7 @@ fn record(mode: Mode) -> Run {
         .iter()
         .map(|f| {
             let a = h.sim.truth_at(f.t_s).angles;
-            (f.t_s, armcap::engine::harness::truth_values(&a))
+            (f.t_s, a.values())
         })
         .collect();
     let fx = h.command(EngineCommand::RecordStop);

@@ -362,11 +362,11 @@ fn sto_starts_at_the_t_pose_with_every_column_in_the_torso_heading() {
         },
         ..Default::default()
     };
-    let settings = armcap::pipeline::calibration_settings(&cfg);
+    let settings = cfg.calibration_settings();
     let poses = [(Pose::TPose, 1.0), (Pose::NPose, 4.0)];
     let timeline = armcap::recording::offline::from_flags(&samples, &poses, Side::Right, &settings)
         .expect("calibration");
-    let cal = timeline.at(t0);
+    let cal = timeline.at(t0).expect("in force");
     let k_torso = earth_from_body(cal.heading_rad[0]);
     let truth = Simulator::new(SimSettings::default());
     let mut worst = 0.0_f64;

@@ -18,7 +18,7 @@ use crate::pipeline::{MagCapture, Pipeline};
 impl App {
     /// A fresh view model for `cfg`, showing `source` in the header.
     pub fn new(cfg: &Config, source: String) -> App {
-        let model = crate::pipeline::body_model(cfg);
+        let model = cfg.body_model();
         let ghost = figure(&forward(&model, &SegmentOrientations::IDENTITY));
         App {
             source,

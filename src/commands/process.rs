@@ -370,7 +370,7 @@ fn csv_model(
     set: &SetKeys,
     subject: Option<&crate::config::subjects::SubjectProfile>,
 ) -> BodyModel {
-    let file = crate::pipeline::body_model(cfg);
+    let file = cfg.body_model();
     let base = subject
         .map(|p| p.segments_m)
         .or(set
@@ -393,7 +393,7 @@ fn csv_model(
 
 /// Calibration settings: flag, else file, else [`Settings::DEFAULT`] (shared heading).
 fn csv_settings(args: &ProcessArgs, cfg: &crate::config::Config, set: &SetKeys) -> Settings {
-    let file = crate::pipeline::calibration_settings(cfg);
+    let file = cfg.calibration_settings();
     let from_file = |key: &str| set.contains(&format!("calibration.{key}"));
     let d = Settings::DEFAULT;
     Settings {
@@ -989,7 +989,7 @@ fn write_rows(
     engine.finish();
     kept.extend(engine.take_frames());
     if smooth {
-        let timeline = crate::engine::offline::Timeline::fixed(calibration.clone());
+        let timeline = crate::calibration::Timeline::fixed(calibration.clone());
         crate::engine::heading::smooth_elbow(&mut kept, &timeline, model);
     }
     written += write_frames(&mut kept, out)?;

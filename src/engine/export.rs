@@ -265,7 +265,7 @@ pub fn export_session(
     let mut out = String::new();
     if format == Format::Osim {
         let (cfg, notes) = session_config(&session.meta, opts)?;
-        crate::recording::osim::write_osim(&mut out, &crate::pipeline::body_model(&cfg));
+        crate::recording::osim::write_osim(&mut out, &cfg.body_model());
         return Ok((out, notes));
     }
     let (cfg, run) = run(session, opts)?;
@@ -277,7 +277,7 @@ pub fn export_session(
                 .to_string(),
         ));
     }
-    let model = crate::pipeline::body_model(&cfg);
+    let model = cfg.body_model();
     let rate = run.rate_hz.unwrap_or(FALLBACK_RATE_HZ);
     if format == Format::Sto {
         let rows = sto_rows(&run, &cfg, opts)?;

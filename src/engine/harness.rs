@@ -223,7 +223,7 @@ impl SimHarness {
 
     /// The simulator's true angles now, in [`crate::kinematics::JointAngles::NAMES`] order.
     pub fn truth(&self) -> [f64; 5] {
-        truth_values(&self.sim.truth_at(self.now_s).angles)
+        self.sim.truth_at(self.now_s).angles.values()
     }
 
     /// A message the device sent, as if it arrived now (tests of device chatter).
@@ -233,15 +233,4 @@ impl SimHarness {
             .on_acquisition_event(&Event::Device(m), self.now_s);
         self.apply(fx);
     }
-}
-
-/// Simulator angles in [`crate::kinematics::JointAngles::NAMES`] order.
-pub fn truth_values(a: &crate::sim::ArmAngles) -> [f64; 5] {
-    [
-        a.plane_deg,
-        a.elevation_deg,
-        a.rotation_deg,
-        a.elbow_deg,
-        a.forearm_deg,
-    ]
 }

@@ -6,11 +6,11 @@
 //! are left as the engine made them — exactly what the live monitor showed. Must not touch I/O.
 
 use super::OutputFrame;
-use super::offline::Timeline;
 use crate::calibration::Calibration;
+use crate::calibration::Timeline;
 use crate::heading::{ElbowHeadingTrack, ElbowInput, OfflineMode, Settings, segment_rate};
+use crate::kinematics::ArmState;
 use crate::kinematics::{BodyModel, forward, joint_angles, wrap_pi};
-use crate::pipeline::Output;
 
 /// How a new calibration relates to the previous one for the elbow filter.
 fn continue_track(track: &mut ElbowHeadingTrack, prev: Option<&Calibration>, next: &Calibration) {
@@ -58,7 +58,7 @@ pub fn smooth_elbow(frames: &mut [OutputFrame], timeline: &Timeline, model: &Bod
         let f = &mut frames[i];
         let mut g = cal.apply(&f.raw);
         g.forearm = c.rotation() * g.forearm;
-        f.output = Some(Output {
+        f.output = Some(ArmState {
             segments: g,
             positions: forward(model, &g),
             angles: joint_angles(model, &g),

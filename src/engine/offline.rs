@@ -12,7 +12,8 @@ use glam::DQuat;
 
 use super::{Engine, EngineOptions, OutputFrame, Sampling};
 use crate::acquisition::{ChunkDecoder, Decoded, Event, LinkState, TimedSample};
-use crate::calibration::{Calibration, Pose};
+use crate::calibration::Pose;
+pub use crate::calibration::Timeline;
 use crate::config::Config;
 use crate::fusion::{self, FilterSeed, Mode};
 use crate::kinematics::{Segment, quat_to_wxyz};
@@ -24,61 +25,6 @@ use crate::recording::session::{SampleRow, Session, SessionEvent, TimedEvent};
 /// Most output frames one offline run may make (about 5.5 h at 100 Hz): every frame is held in
 /// memory, and their number comes from input (duration × `--rate`), so it is bounded first.
 pub const MAX_FRAMES: f64 = 2.0e6;
-
-/// The calibrations in force over a session: each from its time on; before the first entry,
-/// the first applies (so an export's opening T-pose is calibrated too). `None` = uncalibrated.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Timeline {
-    entries: Vec<(f64, Option<Calibration>)>,
-}
-
-impl Timeline {
-    /// One calibration for the whole session.
-    pub fn fixed(c: Calibration) -> Timeline {
-        Timeline {
-            entries: vec![(f64::NEG_INFINITY, Some(c))],
-        }
-    }
-
-    /// Index of the entry in force at `t_s`.
-    pub fn index_at(&self, t_s: f64) -> usize {
-        self.entries
-            .partition_point(|(from, _)| *from <= t_s)
-            .saturating_sub(1)
-    }
-
-    /// The calibration in force at `t_s`.
-    pub fn at(&self, t_s: f64) -> Option<&Calibration> {
-        self.entries.get(self.index_at(t_s))?.1.as_ref()
-    }
-
-    /// Number of entries.
-    pub fn len(&self) -> usize {
-        self.entries.len()
-    }
-
-    /// True when no calibration is ever in force.
-    pub fn is_empty(&self) -> bool {
-        self.entries.iter().all(|(_, c)| c.is_none())
-    }
-
-    /// Every calibration with the time it takes effect.
-    pub fn entries(&self) -> &[(f64, Option<Calibration>)] {
-        &self.entries
-    }
-}
-
-impl From<legacy::CalibrationTimeline> for Timeline {
-    fn from(t: legacy::CalibrationTimeline) -> Timeline {
-        Timeline {
-            entries: t
-                .entries()
-                .iter()
-                .map(|(from, c)| (*from, Some(c.clone())))
-                .collect(),
-        }
-    }
-}
 
 /// What a session's events say the engine carried in and did.
 #[derive(Clone, Debug, Default)]
@@ -136,9 +82,7 @@ pub fn plan(events: &[TimedEvent]) -> SessionPlan {
     entries.sort_by(|a, b| a.0.total_cmp(&b.0));
     // Uncalibrated stretches before the first calibration take it (the opening T-pose, captured
     // before its solve finished, is calibrated too): "before the first entry, the first applies".
-    let first = entries.iter().position(|(_, c)| c.is_some()).unwrap_or(0);
-    entries.drain(..first);
-    let timeline = Timeline { entries };
+    let timeline = Timeline::from_entries(entries);
     if !timeline.is_empty() {
         p.timeline = Some(timeline);
         p.legacy_poses = false;
@@ -417,7 +361,7 @@ pub fn run_session(
     let elbow =
         cfg.calibration.heading_correction_mode() == crate::heading::HeadingCorrection::Elbow;
     if let (true, false, Some(t)) = (elbow, opts.causal, &timeline) {
-        super::heading::smooth_elbow(&mut frames, t, &crate::pipeline::body_model(&cfg));
+        super::heading::smooth_elbow(&mut frames, t, &cfg.body_model());
         notes
             .push("elbow heading correction: forward–backward smoothed (--causal: as live)".into());
     }
@@ -529,13 +473,13 @@ fn choose_timeline(
     opts: &OfflineOptions,
     notes: &mut Vec<String>,
 ) -> Result<Option<Timeline>, RecordingError> {
-    let settings = crate::pipeline::calibration_settings(drive.cfg);
+    let settings = drive.cfg.calibration_settings();
     let side = drive.cfg.body.side;
     if !opts.calibrate.is_empty() {
         let times: Vec<f64> = opts.calibrate.iter().map(|(_, t)| *t).collect();
         let rows = drive.orientations_near(&times, settings.window_half_s);
         let t = legacy::from_flags(&rows, &opts.calibrate, side, &settings)?;
-        return Ok(Some(t.into()));
+        return Ok(Some(t));
     }
     if let Some(t) = &plan.timeline {
         return Ok(Some(t.clone()));
@@ -559,7 +503,7 @@ fn choose_timeline(
         .map(|e| e.t)
         .collect();
     let rows = drive.orientations_near(&times, settings.window_half_s);
-    Ok(legacy::from_events(&rows, events, side, &settings)?.map(Timeline::from))
+    legacy::from_events(&rows, events, side, &settings)
 }
 
 /// Replace host-fused sensors' samples by the non-causal estimator's orientations (then used as

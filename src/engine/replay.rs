@@ -10,8 +10,9 @@
 //! itself (the shared [`ChunkDecoder`]) nor draw.
 
 use super::Engine;
-use super::offline::{Timeline, plan};
+use super::offline::plan;
 use crate::acquisition::{ChunkDecoder, Decoded, Event, LinkSnapshot, LinkState, TimedSample};
+use crate::calibration::Timeline;
 use crate::fusion::FilterSeed;
 use crate::protocol::{LinkStats, Protocol, decoder_for};
 use crate::recording::RecordingError;

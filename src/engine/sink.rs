@@ -8,8 +8,9 @@
 
 use glam::DQuat;
 
+use crate::kinematics::ArmState;
 use crate::kinematics::Segment;
-use crate::pipeline::{Output, Pipeline};
+use crate::pipeline::Pipeline;
 use crate::recording::osc::{OscFrame, OscHealth, OscSender};
 
 /// OSC health messages are sent at this period, s.
@@ -24,7 +25,7 @@ pub struct OutputFrame {
     /// [`Segment::ALL`] order.
     pub raw: [DQuat; 3],
     /// The calibrated arm; `None` before a calibration.
-    pub output: Option<Output>,
+    pub output: Option<ArmState>,
     /// Some sensor's latest sample was flagged SETTLING by the device (its filter not settled).
     pub settling: bool,
     /// Each segment's sensor's latest gyro reading, rad/s, sensor frame (when it sends one).

@@ -7,8 +7,8 @@
 //! calibration exists. Must not touch sockets (that is [`super::LslOutlet`]).
 
 use super::{ChannelInfo, Scope, StreamInfo};
+use crate::kinematics::ArmState;
 use crate::kinematics::{JointAngles, quat_to_wxyz};
-use crate::pipeline::Output;
 
 /// Stream type (XDF/LSL content type for motion capture).
 pub const STREAM_TYPE: &str = "MoCap";
@@ -89,7 +89,7 @@ pub fn source_id(source: &str) -> String {
 }
 
 /// One sample's values from the pipeline's output (`None` before a calibration: all NaN).
-pub fn sample(output: Option<&Output>) -> [f32; CHANNEL_COUNT] {
+pub fn sample(output: Option<&ArmState>) -> [f32; CHANNEL_COUNT] {
     let mut v = [f32::NAN; CHANNEL_COUNT];
     let Some(o) = output else {
         return v;
@@ -175,7 +175,7 @@ mod tests {
             upper_arm: ua,
             forearm: ua * DQuat::from_rotation_y(1.0),
         };
-        let out = Output {
+        let out = ArmState {
             segments: g,
             positions: forward(&model, &g),
             angles: joint_angles(&model, &g),

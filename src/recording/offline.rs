@@ -10,45 +10,10 @@ use glam::DQuat;
 use super::RecordingError;
 use super::session::{SampleRow, SessionEvent, TimedEvent};
 use crate::calibration::{
-    Calibration, Pose, PoseCapture, Settings, capture_pose, solve_tpose, solve_tpose_npose,
+    Calibration, Pose, PoseCapture, Settings, Timeline, capture_pose, solve_tpose,
+    solve_tpose_npose,
 };
 use crate::kinematics::{Segment, Side, unit_quat_from_wxyz};
-
-/// Calibrations in force from a session time on; before the first entry, the first applies.
-#[derive(Clone, Debug)]
-pub struct CalibrationTimeline {
-    entries: Vec<(f64, Calibration)>,
-}
-
-impl CalibrationTimeline {
-    /// The calibration for frames at `t_s`.
-    pub fn at(&self, t_s: f64) -> &Calibration {
-        let i = self.entries.partition_point(|(from, _)| *from <= t_s);
-        &self.entries[i.saturating_sub(1)].1
-    }
-
-    /// Index of the calibration for frames at `t_s` (changes exactly when [`Self::at`] does).
-    pub fn index_at(&self, t_s: f64) -> usize {
-        self.entries
-            .partition_point(|(from, _)| *from <= t_s)
-            .saturating_sub(1)
-    }
-
-    /// Every calibration with the session time it takes effect.
-    pub fn entries(&self) -> &[(f64, Calibration)] {
-        &self.entries
-    }
-
-    /// How many calibrations the session uses.
-    pub fn len(&self) -> usize {
-        self.entries.len()
-    }
-
-    /// Never true (a timeline always holds a calibration); for API completeness.
-    pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
-    }
-}
 
 fn calib_err(pose: Pose, t_s: f64, reason: impl std::fmt::Display) -> RecordingError {
     RecordingError::Calibration {
@@ -113,7 +78,7 @@ pub fn from_flags(
     poses: &[(Pose, f64)],
     side: Side,
     settings: &Settings,
-) -> Result<CalibrationTimeline, RecordingError> {
+) -> Result<Timeline, RecordingError> {
     let find = |p: Pose| poses.iter().find(|(q, _)| *q == p).copied();
     let Some((_, t_t)) = find(Pose::TPose) else {
         return Err(RecordingError::Unsupported(
@@ -127,9 +92,7 @@ pub fn from_flags(
     };
     let t = npose.as_ref().map_or(t_t, |n| n.1);
     let cal = solve(&tpose, npose.as_ref().map(|n| &n.0), t, side, settings)?;
-    Ok(CalibrationTimeline {
-        entries: vec![(f64::NEG_INFINITY, cal)],
-    })
+    Ok(Timeline::fixed(cal))
 }
 
 /// The calibrations a live session made, replayed from its events: a T-pose (with the N-pose
@@ -140,7 +103,7 @@ pub fn from_events(
     events: &[TimedEvent],
     side: Side,
     settings: &Settings,
-) -> Result<Option<CalibrationTimeline>, RecordingError> {
+) -> Result<Option<Timeline>, RecordingError> {
     let mut entries: Vec<(f64, Calibration)> = Vec::new();
     let mut pending: Option<(PoseCapture, f64)> = None;
     for ev in events {
@@ -177,5 +140,6 @@ pub fn from_events(
     if let Some((t, t_at)) = pending {
         entries.push((t_at, solve(&t, None, t_at, side, settings)?));
     }
-    Ok((!entries.is_empty()).then_some(CalibrationTimeline { entries }))
+    let entries = entries.into_iter().map(|(t, c)| (t, Some(c))).collect();
+    Ok(Some(Timeline::from_entries(entries)).filter(|t| !t.is_empty()))
 }

@@ -22,6 +22,17 @@ pub struct ArmAngles {
 }
 
 impl ArmAngles {
+    /// The angles in [`crate::kinematics::JointAngles::NAMES`] order.
+    pub fn values(&self) -> [f64; 5] {
+        [
+            self.plane_deg,
+            self.elevation_deg,
+            self.rotation_deg,
+            self.elbow_deg,
+            self.forearm_deg,
+        ]
+    }
+
     /// The T-pose: arm horizontal to the side, elbow straight, palm down.
     pub const T_POSE: ArmAngles = ArmAngles::new(0.0, 90.0, 0.0, 0.0, 0.0);
     /// The N-pose: arm hanging, elbow straight, palm to the thigh.
