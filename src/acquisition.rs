@@ -88,8 +88,8 @@ pub struct LinkSnapshot {
     pub reconnects: u64,
     /// True while paused (bytes are still drained and counted, samples are not forwarded).
     pub paused: bool,
-    /// Protocol name of the current decoder (`frame`, `teapot`, `text`, …).
-    pub protocol: &'static str,
+    /// Protocol of the current decoder (`auto` while sniffing).
+    pub protocol: crate::protocol::Protocol,
 }
 
 /// What the acquisition thread tells the app, all on one channel.

@@ -52,15 +52,27 @@ pub enum Cue {
     LeanTorso,
 }
 
-/// Whether the sensors' earth frames share one heading.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+/// Whether the sensors' earth frames share one heading. The default is
+/// [`HeadingMode::DEFAULT`], its one owner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum HeadingMode {
     /// One heading for all sensors (magnetometer fusion).
-    #[default]
     Shared,
     /// Each sensor has its own heading (6-axis fusion, e.g. the MPU6050 DMP).
     Independent,
+}
+
+impl HeadingMode {
+    /// The default: `independent`, right for the stock source (every board's DMP has its own
+    /// heading from power-on); a magnetometer set-up (`host-9d`) says `shared`.
+    pub const DEFAULT: HeadingMode = HeadingMode::Independent;
+}
+
+impl Default for HeadingMode {
+    fn default() -> Self {
+        HeadingMode::DEFAULT
+    }
 }
 
 impl FromStr for HeadingMode {
@@ -161,10 +173,11 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// Torso forward +z, shared heading, 5° stillness threshold, ±0.25 s window.
+    /// Torso forward +z, [`HeadingMode::DEFAULT`] headings, 5° stillness threshold, ±0.25 s
+    /// window.
     pub const DEFAULT: Settings = Settings {
         torso_forward_axis: DVec3::Z,
-        heading_mode: HeadingMode::Shared,
+        heading_mode: HeadingMode::DEFAULT,
         stillness_threshold_deg: 5.0,
         window_half_s: 0.25,
     };

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use crate::calibration::HeadingMode;
 use crate::fusion::Mode as FusionMode;
 use crate::heading::HeadingCorrection;
-use crate::kinematics::Side;
+use crate::kinematics::{Axis, Segment, Side};
 use crate::protocol::Protocol;
 use crate::sim::SimSettings;
 
@@ -61,7 +61,7 @@ pub struct SensorConfig {
     /// Sensor id as the device sends it.
     pub id: u8,
     /// `torso`, `upper_arm` or `forearm`.
-    pub segment: String,
+    pub segment: Segment,
     /// Orientation source: `board`, `host-6d` or `host-9d`.
     #[serde(default)]
     pub fusion: FusionMode,
@@ -80,8 +80,8 @@ pub struct BodyConfig {
 impl Default for BodyConfig {
     fn default() -> Self {
         BodyConfig {
-            side: Side::Right,
-            segments_m: [0.20, 0.18, 0.30, 0.25],
+            side: Side::default(),
+            segments_m: crate::kinematics::SegmentLengths::DEFAULT.as_array(),
         }
     }
 }
@@ -93,7 +93,7 @@ pub struct CalibrationConfig {
     /// `independent` (board DMP: every sensor its own heading) or `shared` (magnetometer).
     pub heading: HeadingMode,
     /// The torso sensor's axis that points anterior: `+x`, `-x`, `+y`, `-y`, `+z`, `-z`.
-    pub torso_forward_axis: String,
+    pub torso_forward_axis: Axis,
     /// Countdown before each guided capture, s.
     pub countdown_s: f64,
     /// Capture window length, s.
@@ -122,8 +122,8 @@ impl CalibrationConfig {
 impl Default for CalibrationConfig {
     fn default() -> Self {
         CalibrationConfig {
-            heading: HeadingMode::Independent,
-            torso_forward_axis: "+z".into(),
+            heading: HeadingMode::DEFAULT,
+            torso_forward_axis: Axis::default(),
             countdown_s: 3.0,
             window_s: 0.5,
             stillness_deg: 5.0,
@@ -211,12 +211,12 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        let sensors = crate::kinematics::Segment::ALL
+        let sensors = Segment::ALL
             .iter()
             .enumerate()
             .map(|(id, seg)| SensorConfig {
                 id: id as u8,
-                segment: seg.name().into(),
+                segment: *seg,
                 fusion: FusionMode::Board,
             })
             .collect();
@@ -243,16 +243,8 @@ impl Config {
 
     /// Calibration settings of the `[calibration]` table.
     pub fn calibration_settings(&self) -> crate::calibration::Settings {
-        let axis = match self.calibration.torso_forward_axis.as_str() {
-            "+x" => glam::DVec3::X,
-            "-x" => glam::DVec3::NEG_X,
-            "+y" => glam::DVec3::Y,
-            "-y" => glam::DVec3::NEG_Y,
-            "-z" => glam::DVec3::NEG_Z,
-            _ => glam::DVec3::Z,
-        };
         crate::calibration::Settings {
-            torso_forward_axis: axis,
+            torso_forward_axis: self.calibration.torso_forward_axis.vector(),
             heading_mode: self.calibration.heading,
             stillness_threshold_deg: self.calibration.stillness_deg,
             window_half_s: self.calibration.window_s / 2.0,
@@ -375,11 +367,6 @@ pub fn validate(c: &Config) -> Result<(), (String, String)> {
     check(c.source.baud >= 300, "source.baud", "must be at least 300")?;
     for (i, s) in c.sensors.iter().enumerate() {
         let key = format!("sensor[{i}].segment");
-        check(
-            s.segment.parse::<crate::kinematics::Segment>().is_ok(),
-            &key,
-            "must be torso, upper_arm or forearm",
-        )?;
         if c.sensors[..i].iter().any(|o| o.id == s.id) {
             return Err((
                 format!("sensor[{i}].id"),
@@ -397,12 +384,6 @@ pub fn validate(c: &Config) -> Result<(), (String, String)> {
             &format!("L{} must be in (0, 2) m", i + 1),
         )?;
     }
-    let axes = ["+x", "-x", "+y", "-y", "+z", "-z"];
-    check(
-        axes.contains(&c.calibration.torso_forward_axis.as_str()),
-        "calibration.torso_forward_axis",
-        "must be one of +x -x +y -y +z -z",
-    )?;
     check(
         (0.0..=30.0).contains(&c.calibration.countdown_s),
         "calibration.countdown_s",

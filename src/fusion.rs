@@ -44,7 +44,7 @@ pub struct FilterSeed {
 }
 
 /// Where a sensor's orientation comes from (per sensor, in config).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
     /// Pass the board's (DMP) quaternion through.
@@ -52,9 +52,11 @@ pub enum Mode {
     Board,
     /// Host filter from gyro + accel: z up, heading drifts only with residual gyro bias.
     #[serde(rename = "host-6d")]
+    #[value(name = "host-6d")]
     Host6d,
     /// Host filter from gyro + accel + magnetometer: ENU with magnetic north.
     #[serde(rename = "host-9d")]
+    #[value(name = "host-9d")]
     Host9d,
 }
 

@@ -61,7 +61,7 @@ pub use offline::{ElbowHeadingTrack, OfflineMode};
 pub use shoulder::{ShoulderDrift, ShoulderDriftSettings, ShoulderDriftStatus};
 
 /// Which heading correction the pipeline applies (`calibration.heading_correction`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum HeadingCorrection {
     /// Estimate the forearm's heading from the elbow's 2-DOF constraint.

@@ -58,6 +58,10 @@ pub use rotation::{
     angle_between_vectors, mirror, rotation_angle, swing_twist_z, twist_angle_z, wrap_pi,
 };
 
+/// Standard gravity, m/s² (ISO 80000-3): the one value every module uses (accelerometer
+/// scaling, the simulated subject, the OpenSim model's gravity).
+pub const GRAVITY_MPS2: f64 = 9.80665;
+
 /// Scalar-first wire/file order `[w, x, y, z]` → glam quaternion. The only place this happens.
 pub fn quat_from_wxyz(q: [f64; 4]) -> DQuat {
     DQuat::from_xyzw(q[1], q[2], q[3], q[0])
@@ -107,7 +111,7 @@ pub fn heading_from_anterior(anterior_earth: DVec3) -> Option<f64> {
 const MIN_HORIZONTAL_NORM: f64 = 1e-9;
 
 /// Which arm the three sensors are on.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Side {
     /// Right arm: segment vectors along +Z.
@@ -175,9 +179,95 @@ impl ParseNameError {
     }
 }
 
+/// A signed axis of a sensor's own frame (`--torso-forward`, `calibration.torso_forward_axis`),
+/// spelled `+x`, `-x`, `+y`, `-y`, `+z`, `-z` (a bare `x` means `+x`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum Axis {
+    /// +x.
+    PosX,
+    /// −x.
+    NegX,
+    /// +y.
+    PosY,
+    /// −y.
+    NegY,
+    /// +z (the default torso forward axis: a board worn flat on the sternum, +z out).
+    #[default]
+    PosZ,
+    /// −z.
+    NegZ,
+}
+
+impl Axis {
+    /// Every axis, in the order the messages list them.
+    pub const ALL: [Axis; 6] = [
+        Axis::PosX,
+        Axis::NegX,
+        Axis::PosY,
+        Axis::NegY,
+        Axis::PosZ,
+        Axis::NegZ,
+    ];
+
+    /// The unit vector.
+    pub fn vector(self) -> DVec3 {
+        match self {
+            Axis::PosX => DVec3::X,
+            Axis::NegX => DVec3::NEG_X,
+            Axis::PosY => DVec3::Y,
+            Axis::NegY => DVec3::NEG_Y,
+            Axis::PosZ => DVec3::Z,
+            Axis::NegZ => DVec3::NEG_Z,
+        }
+    }
+
+    /// The spelling in files and on the command line (`+z`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::PosX => "+x",
+            Axis::NegX => "-x",
+            Axis::PosY => "+y",
+            Axis::NegY => "-y",
+            Axis::PosZ => "+z",
+            Axis::NegZ => "-z",
+        }
+    }
+}
+
+impl FromStr for Axis {
+    type Err = ParseNameError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bare = |a: Axis| a.name().strip_prefix('+') == Some(s);
+        Axis::ALL
+            .into_iter()
+            .find(|a| a.name() == s || bare(*a))
+            .ok_or_else(|| ParseNameError::new("axis", s, "+x -x +y -y +z -z"))
+    }
+}
+
+impl TryFrom<String> for Axis {
+    type Error = ParseNameError;
+    fn try_from(s: String) -> Result<Self, Self::Error> {
+        s.parse()
+    }
+}
+
+impl From<Axis> for String {
+    fn from(a: Axis) -> String {
+        a.name().to_string()
+    }
+}
+
+impl fmt::Display for Axis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// The three segments of the chain, root first. Sensor ids map to these in config, never here.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(try_from = "String", into = "String")]
 pub enum Segment {
     /// Thorax, carrying the sternum sensor (chain root).
     Torso,
@@ -212,7 +302,20 @@ impl FromStr for Segment {
         Segment::ALL
             .into_iter()
             .find(|seg| seg.name() == s)
-            .ok_or_else(|| ParseNameError::new("segment", s, "torso, upper_arm, forearm"))
+            .ok_or_else(|| ParseNameError::new("segment", s, "torso, upper_arm or forearm"))
+    }
+}
+
+impl TryFrom<String> for Segment {
+    type Error = ParseNameError;
+    fn try_from(s: String) -> Result<Self, Self::Error> {
+        s.parse()
+    }
+}
+
+impl From<Segment> for String {
+    fn from(s: Segment) -> String {
+        s.name().to_string()
     }
 }
 

@@ -157,7 +157,7 @@ impl Pipeline {
         let slots = cfg
             .sensors
             .iter()
-            .filter_map(|s| Some(Slot::new(s.id, s.segment.parse().ok()?, s.fusion)))
+            .map(|s| Slot::new(s.id, s.segment, s.fusion))
             .collect::<Vec<_>>();
         let mut health = HealthTracker::new(HealthSettings::DEFAULT);
         for s in &slots {

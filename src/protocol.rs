@@ -532,6 +532,6 @@ pub trait Decoder: Send {
     fn feed(&mut self, bytes: &[u8], out: &mut Vec<Message>);
     /// Counters since creation.
     fn stats(&self) -> LinkStats;
-    /// Short protocol name for the UI (`frame`, `teapot`, `text`).
-    fn name(&self) -> &'static str;
+    /// The protocol it decodes (`auto` until an auto decoder locks).
+    fn protocol(&self) -> Protocol;
 }

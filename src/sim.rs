@@ -26,8 +26,7 @@ use varied::VariedScript;
 
 /// Earth magnetic field used for the raw magnetometer, µT, ENU (|B| ≈ 49 µT, dip ≈ 66°).
 pub const EARTH_FIELD_UT: DVec3 = DVec3::new(0.0, 20.0, -45.0);
-/// Gravity magnitude, m/s².
-const GRAVITY_MPS2: f64 = 9.80665;
+use crate::kinematics::GRAVITY_MPS2;
 /// Interval between HELLO frames, s (as the firmware).
 const HELLO_PERIOD_S: f64 = 5.0;
 /// Interval between STATUS frames, s.

@@ -25,8 +25,11 @@ fn stderr(o: &Output) -> String {
 
 /// A session with one sample per segment at each of `times`.
 fn session(dir: &Path, times: &[f64]) {
-    let mut w =
-        SessionWriter::create(dir, &SessionMeta::new("test", "frame", 0.0)).expect("create");
+    let mut w = SessionWriter::create(
+        dir,
+        &SessionMeta::new("test", armcap::protocol::Protocol::Frame, 0.0),
+    )
+    .expect("create");
     for &t in times {
         for (id, name) in [(0, "torso"), (1, "upper_arm"), (2, "forearm")] {
             let s = Sample {

@@ -69,7 +69,11 @@ const STEPS: usize = 150;
 /// A session written by armcap's writer (no raw bytes: `samples.csv` is what it holds), with
 /// `bad` rows (line-free: appended among the good ones at steps 20, 40, …).
 fn own_session(dir: &Path, bad: &[(&str, Sample)]) {
-    let mut w = SessionWriter::create(dir, &SessionMeta::new("test", "frame", 0.0)).expect("w");
+    let mut w = SessionWriter::create(
+        dir,
+        &SessionMeta::new("test", armcap::protocol::Protocol::Frame, 0.0),
+    )
+    .expect("w");
     for k in 0..STEPS {
         let t = k as f64 * 0.01;
         for id in 0..3u8 {
@@ -329,7 +333,7 @@ fn record_with_zero_quats(dir: &Path, zero: u32) {
     use armcap::recording::writer::{DEFAULT_QUEUE_RECORDS, Recorder};
     let rec = Recorder::start_decoding(
         dir,
-        SessionMeta::new("test", "frame", 0.0),
+        SessionMeta::new("test", armcap::protocol::Protocol::Frame, 0.0),
         DEFAULT_QUEUE_RECORDS,
         ChunkDecoder::frame(),
     )

@@ -31,12 +31,15 @@ fn sample_count(out: &[Message]) -> usize {
 #[test]
 fn locks_on_frames_and_reports_it() {
     let mut d = AutoDecoder::new(DecoderOptions::default());
-    assert_eq!(d.name(), "auto");
+    assert_eq!(d.protocol(), Protocol::Auto);
     let mut out = Vec::new();
     d.feed(&frames(5), &mut out);
     assert_eq!(out[0], Message::Locked(Protocol::Frame));
     assert_eq!(sample_count(&out), 5);
-    assert_eq!((d.name(), d.locked()), ("frame", Some(Protocol::Frame)));
+    assert_eq!(
+        (d.protocol(), d.locked()),
+        (Protocol::Frame, Some(Protocol::Frame))
+    );
 }
 
 #[test]
@@ -47,7 +50,7 @@ fn stock_teapot_sketch_prompt_is_shown_before_any_packet() {
         b"Initializing I2C devices...\r\nSend any character to begin DMP programming and demo: \r\n",
         &mut out,
     );
-    assert_eq!(d.name(), "auto");
+    assert_eq!(d.protocol(), Protocol::Auto);
     assert_eq!(out.len(), 2, "{out:?}");
     assert!(matches!(&out[1], Message::Chatter(t) if t.starts_with("Send any character")));
     out.clear();
@@ -62,7 +65,7 @@ fn stock_teapot_sketch_prompt_is_shown_before_any_packet() {
         !out.iter().any(|m| matches!(m, Message::Chatter(_))),
         "no repeats: {out:?}"
     );
-    assert_eq!(d.name(), "teapot");
+    assert_eq!(d.protocol(), Protocol::Teapot);
 }
 
 #[test]
@@ -108,7 +111,7 @@ fn re_sniffs_when_the_stream_changes_protocol_and_keeps_counting() {
         Some(true)
     );
     assert!(out.contains(&Message::Locked(Protocol::Text)));
-    assert_eq!(d.name(), "text");
+    assert_eq!(d.protocol(), Protocol::Text);
     let st = d.stats();
     assert_eq!(st.bytes, (frames(10).len() + n * line.len()) as u64);
     assert!(st.frames > 10, "frames from both decoders: {st:?}");
@@ -140,7 +143,7 @@ fn decoder_for_names() {
         (Protocol::Teapot, "teapot"),
         (Protocol::Text, "text"),
     ] {
-        assert_eq!(decoder_for(p).name(), name);
+        assert_eq!(decoder_for(p).protocol().as_str(), name);
         assert_eq!(p.to_string(), name);
         let json = serde_json::to_string(&p).expect("serialise");
         assert_eq!(json, format!("\"{name}\""));

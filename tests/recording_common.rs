@@ -92,7 +92,7 @@ pub fn record_sim(
     use armcap::sim::{SimSettings, Simulator};
     let t0 = 50.0;
     let reads_per_s = 100.0;
-    let meta = SessionMeta::new("simulator", "frame", t0);
+    let meta = SessionMeta::new("simulator", armcap::protocol::Protocol::Frame, t0);
     let rec = Recorder::start_decoding(dir, meta, DEFAULT_QUEUE_RECORDS, ChunkDecoder::frame())
         .expect("start");
     let tx = rec.sender();

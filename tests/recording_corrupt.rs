@@ -11,8 +11,11 @@ use armcap::recording::session::{
 
 /// A session with `n` chunks of real frame bytes (10–70 bytes each, 10 ms apart).
 fn session(dir: &std::path::Path, n: usize) -> Vec<RawChunk> {
-    let mut w =
-        SessionWriter::create(dir, &SessionMeta::new("test", "frame", 0.0)).expect("create");
+    let mut w = SessionWriter::create(
+        dir,
+        &SessionMeta::new("test", armcap::protocol::Protocol::Frame, 0.0),
+    )
+    .expect("create");
     let wire = common::stream(0, 40);
     let mut chunks = Vec::new();
     let mut at = 0;

@@ -113,7 +113,7 @@ fn re_recording_a_replay_gives_the_same_files() {
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     record_sim(&a);
     let first = Session::open(&a).expect("open");
-    let meta = SessionMeta::new("replay", "frame", 0.0);
+    let meta = SessionMeta::new("replay", armcap::protocol::Protocol::Frame, 0.0);
     let rec = Recorder::start_decoding(&b, meta, DEFAULT_QUEUE_RECORDS, ChunkDecoder::frame())
         .expect("start");
     let tx = rec.sender();

@@ -20,7 +20,7 @@ struct Live {
 
 /// Feed a chunked stream through the decoder as acquisition would, recording everything.
 fn record(dir: &std::path::Path) -> Live {
-    let meta = SessionMeta::new("synthetic", "frame", T0);
+    let meta = SessionMeta::new("synthetic", armcap::protocol::Protocol::Frame, T0);
     let rec = Recorder::start(dir, meta, DEFAULT_QUEUE_RECORDS).expect("start");
     let tx = rec.sender();
     let mut dec = FrameDecoder::new();
@@ -99,7 +99,7 @@ fn session_reads_back_identical_and_replays_bit_exact() {
 #[test]
 fn an_existing_session_is_never_overwritten() {
     let tmp = tempfile::tempdir().expect("tmp");
-    let meta = SessionMeta::new("synthetic", "frame", 0.0);
+    let meta = SessionMeta::new("synthetic", armcap::protocol::Protocol::Frame, 0.0);
     drop(Recorder::start(tmp.path(), meta.clone(), 8).expect("first"));
     let err = Recorder::start(tmp.path(), meta, 8).expect_err("second must fail");
     assert!(
@@ -110,7 +110,7 @@ fn an_existing_session_is_never_overwritten() {
 
 #[test]
 fn an_unwritable_directory_fails_at_once_with_its_path() {
-    let meta = SessionMeta::new("synthetic", "frame", 0.0);
+    let meta = SessionMeta::new("synthetic", armcap::protocol::Protocol::Frame, 0.0);
     let err = Recorder::start(std::path::Path::new("/etc/passwd/session"), meta, 8)
         .expect_err("a path below a file cannot be created");
     assert!(err.to_string().contains("/etc/passwd/session"), "{err}");
@@ -120,7 +120,12 @@ fn an_unwritable_directory_fails_at_once_with_its_path() {
 fn a_full_queue_counts_every_lost_record() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("s");
-    let rec = Recorder::start(&dir, SessionMeta::new("x", "frame", 0.0), 1).expect("start");
+    let rec = Recorder::start(
+        &dir,
+        SessionMeta::new("x", armcap::protocol::Protocol::Frame, 0.0),
+        1,
+    )
+    .expect("start");
     let tx = rec.sender();
     let chunk = vec![0x55u8; 512];
     let submitted = 20_000_u64;

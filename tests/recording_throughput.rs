@@ -24,7 +24,7 @@ fn recording_throughput() {
         .map(|k| common::stream(k * STEPS_PER_CHUNK, STEPS_PER_CHUNK))
         .collect();
     let wire_bytes: usize = chunks.iter().map(Vec::len).sum();
-    let meta = SessionMeta::new("bench", "frame", 0.0);
+    let meta = SessionMeta::new("bench", armcap::protocol::Protocol::Frame, 0.0);
     let n = chunks.len();
     let rec =
         Recorder::start_decoding(tmp.path(), meta, n + 8, ChunkDecoder::frame()).expect("start");

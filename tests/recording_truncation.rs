@@ -19,7 +19,11 @@ fn truncate(path: &Path, len: u64) {
 }
 
 fn write_small_session(dir: &Path) -> (Vec<u64>, Vec<u64>, Vec<u64>) {
-    let mut w = SessionWriter::create(dir, &SessionMeta::new("x", "frame", 0.0)).expect("create");
+    let mut w = SessionWriter::create(
+        dir,
+        &SessionMeta::new("x", armcap::protocol::Protocol::Frame, 0.0),
+    )
+    .expect("create");
     let base = std::fs::metadata(dir.join(SAMPLES_FILE))
         .expect("meta")
         .len();

@@ -93,8 +93,11 @@ fn an_impossible_output_rate_in_the_events_is_ignored() {
 fn a_damaged_time_in_samples_csv_is_skipped_and_named() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("s");
-    let mut w =
-        SessionWriter::create(&dir, &SessionMeta::new("test", "frame", 0.0)).expect("create");
+    let mut w = SessionWriter::create(
+        &dir,
+        &SessionMeta::new("test", armcap::protocol::Protocol::Frame, 0.0),
+    )
+    .expect("create");
     let steps: u32 = 300;
     for k in 0..steps {
         for (id, name) in [(0, "torso"), (1, "upper_arm"), (2, "forearm")] {
@@ -140,7 +143,7 @@ fn has_long_number(s: &str) -> bool {
 }
 
 #[test]
-fn a_damaged_meta_json_is_refused_with_the_field_named_and_a_flag_gets_past_it() {
+fn a_damaged_meta_json_is_refused_with_the_field_named() {
     let tmp = tempfile::tempdir().expect("tmp");
     let clean = tmp.path().join("clean");
     // A session the binary recorded itself: its meta.json holds the configuration snapshot.
@@ -190,22 +193,19 @@ fn a_damaged_meta_json_is_refused_with_the_field_named_and_a_flag_gets_past_it()
             "L3 = -0.3 m",
             &["--segments", lengths],
         ),
-        (
-            "no such side",
-            |v| v["side"] = "middle".into(),
-            "side",
-            &["--side", "right"],
-        ),
+        // A typed field with a value it cannot have: refused when the session is opened,
+        // with the key and its line.
+        ("no such side", |v| v["side"] = "middle".into(), "side: unknown variant `middle`", &[]),
         (
             "no such heading mode",
             |v| v["heading"] = "sideways".into(),
-            "heading",
-            &["--heading", "shared"],
+            "heading: unknown variant `sideways`",
+            &[],
         ),
         (
             "no such segment",
             |v| v["sensors"]["2"] = "elbow".into(),
-            "sensors: id 2",
+            "sensors.2: unknown segment 'elbow'",
             &[],
         ),
         (
@@ -231,18 +231,6 @@ fn a_damaged_meta_json_is_refused_with_the_field_named_and_a_flag_gets_past_it()
         let base = ["export", s(&dir), "--from", "0", "-f", "sto", "-o", s(&out)];
         let o = armcap(&[&base[..], &["--heading", "shared"]].concat());
         let err = stderr(&o);
-        if what == "no such heading mode" {
-            // --heading shared is already the way past it; without the flag it is refused.
-            assert!(o.status.success(), "{what}: {err}");
-            let o = armcap(&base);
-            let err = stderr(&o);
-            assert_eq!(o.status.code(), Some(1), "{what}: {err}");
-            assert!(
-                err.contains("meta.json") && err.contains(named),
-                "{what}: {err}"
-            );
-            continue;
-        }
         assert_eq!(o.status.code(), Some(1), "{what}: {err}");
         assert!(err.contains("meta.json"), "{what}: {err}");
         assert!(err.contains(named), "{what}: expected `{named}` in {err}");

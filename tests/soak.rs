@@ -84,7 +84,11 @@ impl Rig {
     fn new(record: Option<&std::path::Path>) -> Rig {
         let cfg = config();
         let writer = record.map(|dir| {
-            SessionWriter::create(dir, &SessionMeta::new("sim", "frame", 0.0)).expect("session")
+            SessionWriter::create(
+                dir,
+                &SessionMeta::new("sim", armcap::protocol::Protocol::Frame, 0.0),
+            )
+            .expect("session")
         });
         Rig {
             sim: Simulator::new(SimSettings::default()),
@@ -141,7 +145,7 @@ impl Rig {
             stats: self.decoder.stats(),
             reconnects: 0,
             paused: false,
-            protocol: "frame",
+            protocol: armcap::protocol::Protocol::Frame,
         };
         self.pipeline.on_event(&Event::Stats(snap), now);
         if now >= *next_calibration {

@@ -26,11 +26,7 @@ const SAME_ANGLES_DEG: f64 = 0.05;
 const CALIBRATION_WITHIN_S: f64 = 40.0;
 
 fn new_profile(cfg: &Config) -> SubjectProfile {
-    let map: Vec<(u8, Segment)> = cfg
-        .sensors
-        .iter()
-        .map(|s| (s.id, s.segment.parse().expect("segment")))
-        .collect();
+    let map: Vec<(u8, Segment)> = cfg.sensors.iter().map(|s| (s.id, s.segment)).collect();
     SubjectProfile::new("p07", cfg.body.side, cfg.body.segments_m, &map)
 }
 
@@ -154,8 +150,8 @@ fn a_calibration_for_another_side_or_map_is_not_restored() {
     assert!(h.pipeline().calibration().is_none());
     let mut moved = cfg.clone();
     moved.sensors.swap(1, 2);
-    moved.sensors[1].segment = "upper_arm".into();
-    moved.sensors[2].segment = "forearm".into();
+    moved.sensors[1].segment = Segment::UpperArm;
+    moved.sensors[2].segment = Segment::Forearm;
     let mut h = Harness::new(&moved);
     let said = h.sim.engine.set_subject(made, 0.0, UNIX0_S);
     assert!(said.contains("sensor map differs"), "{said}");

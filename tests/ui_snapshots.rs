@@ -191,7 +191,7 @@ fn disconnect(h: &mut Harness, reason: &str) {
         stats: LinkStats::default(),
         reconnects: 0,
         paused: false,
-        protocol: "frame",
+        protocol: armcap::protocol::Protocol::Frame,
     });
     engine.on_acquisition_event(&stats, now);
     h.now_s = now;
@@ -286,7 +286,7 @@ fn a_config_that_maps_only_the_torso_says_so_and_refuses_to_calibrate() {
     let cfg = Config {
         sensors: vec![SensorConfig {
             id: 0,
-            segment: "torso".into(),
+            segment: armcap::kinematics::Segment::Torso,
             fusion: armcap::fusion::Mode::Board,
         }],
         ..Config::default()
@@ -440,7 +440,7 @@ fn teapot_engine(cfg: &Config, until_s: f64) -> (Engine, f64) {
             stats: chunks.stats(),
             reconnects: 0,
             paused: false,
-            protocol: "teapot",
+            protocol: armcap::protocol::Protocol::Teapot,
         });
         engine.on_acquisition_event(&stats, t);
         engine.on_frame(t);

@@ -62,7 +62,7 @@ fn build_base() -> Base {
         raw_body.extend_from_slice(&(c.bytes.len() as u32).to_le_bytes());
         raw_body.extend_from_slice(&c.bytes);
     }
-    let meta = SessionMeta::new("simulator", "frame", 0.0);
+    let meta = SessionMeta::new("simulator", armcap::protocol::Protocol::Frame, 0.0);
     let mut samples = format!("{SAMPLES_HEADER}\n");
     for (t, s) in decode_chunks(&chunks, armcap::acquisition::ChunkDecoder::frame()) {
         format_sample_row(&mut samples, t, &meta.sensor_name(s.sensor_id), &s);

@@ -30,7 +30,7 @@ pub struct ChunkDecoder {
 impl std::fmt::Debug for ChunkDecoder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ChunkDecoder")
-            .field("decoder", &self.decoder.name())
+            .field("decoder", &self.decoder.protocol())
             .finish_non_exhaustive()
     }
 }
@@ -67,8 +67,8 @@ impl ChunkDecoder {
     }
 
     /// Protocol name of the current decoder.
-    pub fn name(&self) -> &'static str {
-        self.decoder.name()
+    pub fn protocol(&self) -> crate::protocol::Protocol {
+        self.decoder.protocol()
     }
 
     /// Decode one chunk received at `t_s`, appending what it contains to `out`. An empty chunk

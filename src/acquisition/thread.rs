@@ -346,7 +346,7 @@ impl Worker {
             stats: self.base.plus(self.chunks.stats()),
             reconnects: self.reconnects,
             paused: self.paused,
-            protocol: self.chunks.name(),
+            protocol: self.chunks.protocol(),
         };
         self.emit(Event::Stats(snap));
     }

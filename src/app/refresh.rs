@@ -76,7 +76,7 @@ impl App {
                 crate::acquisition::LinkState::Disconnected { reason } => Some(reason.clone()),
                 _ => None,
             },
-            protocol: l.protocol.into(),
+            protocol: l.protocol.to_string(),
             bytes: l.stats.bytes,
             frames: l.stats.frames,
             crc_errors: l.stats.crc_errors,

@@ -28,10 +28,10 @@ pub struct SourceArgs {
     #[arg(long, value_name = "SECONDS", value_parser = crate::cli::values::duration_s)]
     pub duration: Option<f64>,
     /// Heading mode: shared or independent.
-    #[arg(long, value_name = "MODE")]
+    #[arg(long, value_enum)]
     pub heading: Option<crate::calibration::HeadingMode>,
     /// Instrumented arm: right or left.
-    #[arg(long, value_name = "SIDE")]
+    #[arg(long, value_enum)]
     pub side: Option<crate::kinematics::Side>,
     /// Stream every output frame (angles, positions, segment quaternions) and health as OSC
     /// over UDP.
@@ -39,7 +39,7 @@ pub struct SourceArgs {
     pub osc: Option<String>,
     /// Elbow heading correction (removes 6-axis heading drift from the elbow's 2-DOF
     /// constraint): elbow or off (default: elbow with independent headings).
-    #[arg(long, value_name = "elbow|off")]
+    #[arg(long, value_enum)]
     pub heading_correction: Option<crate::heading::HeadingCorrection>,
     /// Serve the Lab Streaming Layer stream (name and scope from the `[lsl]` config table).
     #[arg(long)]
@@ -265,10 +265,10 @@ fn apply_subject(cfg: &mut Config, name: &str) -> anyhow::Result<()> {
             .iter()
             .map(|a| config::SensorConfig {
                 id: a.id,
-                segment: a.segment.name().into(),
+                segment: a.segment,
                 fusion: old
                     .iter()
-                    .find(|s| s.segment == a.segment.name())
+                    .find(|s| s.segment == a.segment)
                     .map_or_else(Default::default, |s| s.fusion),
             })
             .collect();
@@ -281,11 +281,8 @@ fn apply_subject(cfg: &mut Config, name: &str) -> anyhow::Result<()> {
 /// no profile yet.
 pub fn subject_profile(cfg: &Config, name: &str) -> anyhow::Result<(SubjectProfile, bool)> {
     let saved = load_subject(name)?;
-    let map: Vec<(u8, crate::kinematics::Segment)> = cfg
-        .sensors
-        .iter()
-        .filter_map(|s| Some((s.id, s.segment.parse().ok()?)))
-        .collect();
+    let map: Vec<(u8, crate::kinematics::Segment)> =
+        cfg.sensors.iter().map(|s| (s.id, s.segment)).collect();
     let mut p = SubjectProfile::new(name, cfg.body.side, cfg.body.segments_m, &map);
     let new = saved.is_none();
     p.calibration = saved.and_then(|s| s.calibration);

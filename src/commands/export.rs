@@ -50,10 +50,10 @@ pub struct ExportArgs {
     #[arg(long, value_name = "POSE@T", value_parser = parse_pose_at)]
     pub calibrate: Vec<(Pose, f64)>,
     /// Heading mode (shared, independent) instead of the recorded one.
-    #[arg(long, value_name = "MODE")]
+    #[arg(long, value_enum)]
     pub heading: Option<HeadingMode>,
     /// Instrumented arm (right, left) instead of the recorded one.
-    #[arg(long, value_name = "SIDE")]
+    #[arg(long, value_enum)]
     pub side: Option<Side>,
     /// Segment lengths L1,L2,L3,L4 in metres instead of the recorded ones.
     #[arg(long, value_name = "L1,L2,L3,L4", value_parser = parse_segments)]
@@ -62,7 +62,7 @@ pub struct ExportArgs {
     #[arg(long, value_name = "HZ", value_parser = crate::cli::values::rate_hz)]
     pub rate: Option<f64>,
     /// Orientation source of every sensor (board, host-6d, host-9d) instead of the recorded one.
-    #[arg(long, value_name = "MODE", value_parser = parse_mode)]
+    #[arg(long, value_enum)]
     pub fusion: Option<Mode>,
     /// Non-causal (forward–backward) host fusion: better offline, not what was seen live.
     #[arg(long)]
@@ -73,20 +73,12 @@ pub struct ExportArgs {
     pub from: Option<f64>,
     /// Elbow heading correction (removes 6-axis heading drift): elbow or off (default: the
     /// session's; elbow with independent headings).
-    #[arg(long, value_name = "elbow|off")]
+    #[arg(long, value_enum)]
     pub heading_correction: Option<crate::heading::HeadingCorrection>,
     /// The elbow heading correction exactly as the live monitor applied it, instead of the
     /// forward–backward smoothed one.
     #[arg(long)]
     pub causal: bool,
-}
-
-/// Parse `board`, `host-6d` or `host-9d`.
-pub fn parse_mode(s: &str) -> Result<Mode, String> {
-    [Mode::Board, Mode::Host6d, Mode::Host9d]
-        .into_iter()
-        .find(|m| m.name() == s)
-        .ok_or_else(|| format!("`{s}`: expected board, host-6d or host-9d"))
 }
 
 /// Parse `POSE@T`, e.g. `tpose@1.5`.
@@ -158,7 +150,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     write_atomically(&args.output, &inputs, &text)?;
     if format == Format::Sto {
         let (cfg, _) = crate::engine::export::session_config(&session.meta, &opts)?;
-        let hint = sto::opensense_hint(&text, &cfg.calibration.torso_forward_axis);
+        let hint = sto::opensense_hint(&text, cfg.calibration.torso_forward_axis);
         eprintln!("armcap export: {hint}");
     }
     Ok(())

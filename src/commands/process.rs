@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use anyhow::Context;
-use glam::{DQuat, DVec3};
+use glam::DQuat;
 
 use crate::acquisition::{Event, TimedSample};
 use crate::calibration::{
@@ -90,7 +90,7 @@ pub struct ProcessArgs {
     /// Torso sensor axis pointing anterior when worn: +x, -x, +y, -y, +z or -z (default +z,
     /// or the session's).
     #[arg(long, value_name = "AXIS", allow_hyphen_values = true)]
-    pub torso_forward: Option<AxisArg>,
+    pub torso_forward: Option<crate::kinematics::Axis>,
     /// Stillness threshold for calibration windows (degrees, 0..30; default 5, or the
     /// session's).
     #[arg(long, value_name = "DEG", value_parser = crate::cli::values::stillness_deg)]
@@ -110,7 +110,7 @@ pub struct ProcessArgs {
     pub config: Option<PathBuf>,
     /// Session directory: every sensor's orientation source (board, host-6d, host-9d) instead
     /// of the recorded one.
-    #[arg(long, value_name = "MODE", value_parser = crate::commands::export::parse_mode)]
+    #[arg(long, value_enum)]
     pub fusion: Option<crate::fusion::Mode>,
     /// Session directory: non-causal (forward–backward) host fusion.
     #[arg(long)]
@@ -121,7 +121,7 @@ pub struct ProcessArgs {
     /// Elbow heading correction, elbow or off (a CSV: off unless asked, its orientations are
     /// taken as given; a session: its own, elbow with independent headings). A CSV may carry
     /// `gx,gy,gz` (rad/s, sensor frame) for it.
-    #[arg(long, value_name = "elbow|off")]
+    #[arg(long, value_enum)]
     pub heading_correction: Option<crate::heading::HeadingCorrection>,
     /// With the elbow heading correction: as the live monitor applies it (causal), not the
     /// forward–backward smoothed one.
@@ -157,26 +157,6 @@ impl FromStr for CalibrateSpec {
 impl fmt::Display for CalibrateSpec {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}@{}", self.pose, self.t_s)
-    }
-}
-
-/// A signed sensor axis of `--torso-forward`, and its config spelling (`+z`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AxisArg(pub DVec3, pub &'static str);
-
-impl FromStr for AxisArg {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let axis = match s {
-            "+x" | "x" => AxisArg(DVec3::X, "+x"),
-            "-x" => AxisArg(DVec3::NEG_X, "-x"),
-            "+y" | "y" => AxisArg(DVec3::Y, "+y"),
-            "-y" => AxisArg(DVec3::NEG_Y, "-y"),
-            "+z" | "z" => AxisArg(DVec3::Z, "+z"),
-            "-z" => AxisArg(DVec3::NEG_Z, "-z"),
-            _ => return Err(format!("'{s}' is not an axis (+x, -x, +y, -y, +z, -z)")),
-        };
-        Ok(axis)
     }
 }
 
@@ -329,12 +309,10 @@ fn csv_options(args: &ProcessArgs) -> anyhow::Result<ProcessOptions> {
     let mut aliases = args.sensor.clone();
     // The config's sensor ids name sensors too (a CSV whose sensor column holds ids).
     for s in &cfg.sensors {
-        if let Ok(segment) = s.segment.parse::<Segment>() {
-            aliases.push(SensorAlias {
-                name: s.id.to_string(),
-                segment,
-            });
-        }
+        aliases.push(SensorAlias {
+            name: s.id.to_string(),
+            segment: s.segment,
+        });
     }
     let subject = process_subject(args)?;
     let model = csv_model(args, &cfg, &set, subject.as_ref());
@@ -399,7 +377,7 @@ fn csv_settings(args: &ProcessArgs, cfg: &crate::config::Config, set: &SetKeys) 
     Settings {
         torso_forward_axis: args
             .torso_forward
-            .map(|a| a.0)
+            .map(crate::kinematics::Axis::vector)
             .or(from_file("torso_forward_axis").then_some(file.torso_forward_axis))
             .unwrap_or(d.torso_forward_axis),
         heading_mode: args
@@ -458,7 +436,7 @@ fn run_session(args: &ProcessArgs) -> anyhow::Result<()> {
         rate_hz: args.rate,
         fusion: args.fusion,
         offline_fusion: args.offline,
-        torso_forward: args.torso_forward.map(|a| a.1.to_string()),
+        torso_forward: args.torso_forward,
         stillness_deg: args.stillness_deg,
         from_t_s: None,
         heading_correction: args.heading_correction,
@@ -961,7 +939,7 @@ fn write_rows(
     let id_of = |seg: Segment| {
         cfg.sensors
             .iter()
-            .find(|s| s.segment == seg.name())
+            .find(|s| s.segment == seg)
             .map_or(0, |s| s.id)
     };
     // Smoothing needs the whole run first; otherwise frames are written as they come.
@@ -1024,7 +1002,10 @@ mod tests {
         assert!("tpose".parse::<CalibrateSpec>().is_err());
         assert!("xpose@1".parse::<CalibrateSpec>().is_err());
         assert!("tpose@nan".parse::<CalibrateSpec>().is_err());
-        assert_eq!("-y".parse::<AxisArg>(), Ok(AxisArg(DVec3::NEG_Y, "-y")));
+        assert_eq!(
+            "-y".parse::<crate::kinematics::Axis>(),
+            Ok(crate::kinematics::Axis::NegY)
+        );
         let alias: SensorAlias = "imu7=forearm".parse().expect("alias");
         assert_eq!(alias.segment, Segment::Forearm);
     }

@@ -76,7 +76,7 @@ pub struct ExportOptions {
     /// `--offline`: the non-causal fusion estimator for host-fused sensors.
     pub offline_fusion: bool,
     /// `--torso-forward` (`+z`, …) for re-solved calibrations.
-    pub torso_forward: Option<String>,
+    pub torso_forward: Option<crate::kinematics::Axis>,
     /// `--stillness-deg` for re-solved calibrations.
     pub stillness_deg: Option<f64>,
     /// `--from T`: the file starts at the first frame at or after this session time, s (STO
@@ -91,41 +91,21 @@ pub struct ExportOptions {
 /// The configuration a session was recorded with, checked, with `opts` applied on top, and
 /// what the operator should know about where it came from.
 ///
-/// `meta.json` is checked as input, never trusted: its side, heading, segment lengths and
-/// sensor map must be valid values, its configuration snapshot (`config_toml`) must parse and
-/// validate and agree with them. What fails is refused with the field named; a flag that
-/// overrides the field (`--side`, `--heading`, `--segments`) is the way past it. A session
-/// without a snapshot runs on the built-in defaults with its own body fields, and says so.
+/// `meta.json` is input, never trusted: its side, heading and sensor map are typed (a damaged
+/// value is refused when the session is opened, with the field and line named), its segment
+/// lengths must be lengths a body can have, and its configuration snapshot (`config_toml`)
+/// must parse, validate and agree with them. What fails is refused with the field named; a
+/// flag that overrides the field (`--side`, `--heading`, `--segments`) is the way past it. A
+/// session without a snapshot runs on the built-in defaults with its own body fields, and
+/// says so.
 pub fn session_config(
     meta: &SessionMeta,
     opts: &ExportOptions,
 ) -> Result<(Config, Vec<String>), RecordingError> {
-    let bad = |reason: String| RecordingError::BadMeta { reason };
-    let side = match opts.side {
-        Some(s) => s,
-        None => meta
-            .side
-            .parse::<Side>()
-            .map_err(|e| bad(format!("side: {e} (pass --side right|left to choose one)")))?,
-    };
-    let heading = match opts.heading {
-        Some(h) => h,
-        None => meta.heading.parse::<HeadingMode>().map_err(|e| {
-            bad(format!(
-                "heading: {e} (pass --heading shared|independent to choose one)"
-            ))
-        })?,
-    };
     let lengths = opts.segments_m.unwrap_or(meta.segment_lengths_m);
-    checked_lengths(lengths).map_err(|why| {
-        bad(format!(
-            "segment_lengths_m: {why} (pass --segments L1,L2,L3,L4 to give them)"
-        ))
+    checked_lengths(lengths).map_err(|why| RecordingError::BadMeta {
+        reason: format!("segment_lengths_m: {why} (pass --segments L1,L2,L3,L4 to give them)"),
     })?;
-    for (id, name) in &meta.sensors {
-        name.parse::<crate::kinematics::Segment>()
-            .map_err(|e| bad(format!("sensors: id {id}: {e}")))?;
-    }
     let mut notes = Vec::new();
     let mut cfg = if meta.config_toml.trim().is_empty() {
         notes.push(
@@ -134,27 +114,25 @@ pub fn session_config(
                 .to_string(),
         );
         let mut c = Config::default();
-        c.body.side = side;
-        c.calibration.heading = heading;
-        c.body.segments_m = lengths;
         c.sensors = sensors_of(meta, &c);
         c
     } else {
         let path = std::path::Path::new("meta.json:config_toml");
-        let c = crate::config::parse(path, &meta.config_toml).map_err(|e| {
-            bad(format!(
-                "the configuration it was recorded with is damaged: {e}; repair meta.json or \
-                 record the session again"
-            ))
-        })?;
+        let c =
+            crate::config::parse(path, &meta.config_toml).map_err(|e| RecordingError::BadMeta {
+                reason: format!(
+                    "the configuration it was recorded with is damaged: {e}; repair meta.json \
+                     or record the session again"
+                ),
+            })?;
         agree(meta, &c, opts)?;
         c
     };
-    cfg.body.side = side;
-    cfg.calibration.heading = heading;
+    cfg.body.side = opts.side.unwrap_or(meta.side);
+    cfg.calibration.heading = opts.heading.unwrap_or(meta.heading);
     cfg.body.segments_m = lengths;
-    if let Some(a) = &opts.torso_forward {
-        cfg.calibration.torso_forward_axis = a.clone();
+    if let Some(a) = opts.torso_forward {
+        cfg.calibration.torso_forward_axis = a;
     }
     cfg.calibration.stillness_deg = opts.stillness_deg.unwrap_or(cfg.calibration.stillness_deg);
     if opts.heading_correction.is_some() {
@@ -186,9 +164,9 @@ fn sensors_of(meta: &SessionMeta, base: &Config) -> Vec<crate::config::SensorCon
     let fusion = base.sensors.first().map(|s| s.fusion).unwrap_or_default();
     meta.sensors
         .iter()
-        .map(|(id, name)| crate::config::SensorConfig {
+        .map(|(id, segment)| crate::config::SensorConfig {
             id: *id,
-            segment: name.clone(),
+            segment: *segment,
             fusion,
         })
         .collect()
@@ -203,34 +181,34 @@ fn agree(meta: &SessionMeta, c: &Config, opts: &ExportOptions) -> Result<(), Rec
              damaged or edited file; pass {flag} to choose)"
         ),
     };
-    if opts.side.is_none() && meta.side != c.body.side.name() {
-        return Err(differ(
-            "side",
-            meta.side.clone(),
-            c.body.side.to_string(),
-            "--side",
-        ));
+    if opts.side.is_none() && meta.side != c.body.side {
+        let (own, snap) = (meta.side.to_string(), c.body.side.to_string());
+        return Err(differ("side", own, snap, "--side"));
     }
-    if opts.heading.is_none() && meta.heading != c.calibration.heading.to_string() {
-        let snap = c.calibration.heading.to_string();
-        return Err(differ("heading", meta.heading.clone(), snap, "--heading"));
+    if opts.heading.is_none() && meta.heading != c.calibration.heading {
+        let (own, snap) = (meta.heading.to_string(), c.calibration.heading.to_string());
+        return Err(differ("heading", own, snap, "--heading"));
     }
     if opts.segments_m.is_none() && meta.segment_lengths_m != c.body.segments_m {
         let show = |l: [f64; 4]| l.map(crate::input::shown).join(",");
         let (own, snap) = (show(meta.segment_lengths_m), show(c.body.segments_m));
         return Err(differ("segment_lengths_m", own, snap, "--segments"));
     }
-    let snap: std::collections::BTreeMap<u8, String> = c
-        .sensors
-        .iter()
-        .map(|s| (s.id, s.segment.clone()))
-        .collect();
+    let snap: std::collections::BTreeMap<u8, crate::kinematics::Segment> =
+        c.sensors.iter().map(|s| (s.id, s.segment)).collect();
     if meta.sensors != snap {
+        let show = |m: &std::collections::BTreeMap<u8, crate::kinematics::Segment>| {
+            m.iter()
+                .map(|(id, s)| format!("{id} {s}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
         return Err(RecordingError::BadMeta {
             reason: format!(
-                "sensors {:?} differ from the configuration it was recorded with ({snap:?}): a \
+                "sensors ({}) differ from the configuration it was recorded with ({}): a \
                  damaged or edited file",
-                meta.sensors
+                show(&meta.sensors),
+                show(&snap)
             ),
         });
     }

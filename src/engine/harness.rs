@@ -145,7 +145,7 @@ impl SimHarness {
             stats: self.link_stats(),
             reconnects: 0,
             paused: false,
-            protocol: "frame",
+            protocol: crate::protocol::Protocol::Frame,
         });
         let fx = self.engine.on_acquisition_event(&stats, self.now_s);
         self.apply(fx);

@@ -17,7 +17,7 @@ pub use crate::calibration::Timeline;
 use crate::config::Config;
 use crate::fusion::{self, FilterSeed, Mode};
 use crate::kinematics::{Segment, quat_to_wxyz};
-use crate::protocol::{Protocol, Sample, decoder_for};
+use crate::protocol::{Sample, decoder_for};
 use crate::recording::RecordingError;
 use crate::recording::offline as legacy;
 use crate::recording::session::{SampleRow, Session, SessionEvent, TimedEvent};
@@ -135,10 +135,7 @@ pub fn session_samples(session: &Session) -> Result<Vec<TimedSample>, RecordingE
 pub fn session_samples_with_notes(
     session: &Session,
 ) -> Result<(Vec<TimedSample>, Vec<String>), RecordingError> {
-    let protocol = [Protocol::Frame, Protocol::Teapot, Protocol::Text]
-        .into_iter()
-        .find(|p| p.as_str() == session.meta.protocol)
-        .unwrap_or(Protocol::Auto);
+    let protocol = session.meta.protocol;
     let mut dec = ChunkDecoder::new(Box::new(move || decoder_for(protocol)));
     let mut decoded = Vec::new();
     let mut chunks = session.raw_chunks()?;
@@ -162,7 +159,7 @@ pub fn session_samples_with_notes(
             .meta
             .sensors
             .iter()
-            .map(|(id, name)| (name.clone(), *id))
+            .map(|(id, seg)| (seg.name().to_string(), *id))
             .collect();
         let (rows, skipped) = session.samples_with_report()?;
         if let Some((line, why)) = &skipped.first {

@@ -104,15 +104,11 @@ impl ActiveRecording {
 /// (the clock every `t` that leaves armcap uses), so `start_host_time_s` is 0.
 pub fn session_meta(cfg: &Config, source: &str, pipeline: &Pipeline) -> SessionMeta {
     let protocol = locked_protocol(cfg, pipeline);
-    let mut meta = SessionMeta::new(source, protocol.as_str(), 0.0);
-    meta.sensors = cfg
-        .sensors
-        .iter()
-        .map(|s| (s.id, s.segment.clone()))
-        .collect();
+    let mut meta = SessionMeta::new(source, protocol, 0.0);
+    meta.sensors = cfg.sensors.iter().map(|s| (s.id, s.segment)).collect();
     meta.segment_lengths_m = cfg.body.segments_m;
-    meta.side = cfg.body.side.name().to_string();
-    meta.heading = cfg.calibration.heading.to_string();
+    meta.side = cfg.body.side;
+    meta.heading = cfg.calibration.heading;
     meta.device = pipeline.device().cloned();
     meta.config_toml = toml::to_string(cfg).unwrap_or_default();
     meta
@@ -123,11 +119,7 @@ fn locked_protocol(cfg: &Config, pipeline: &Pipeline) -> Protocol {
     if cfg.source.protocol != Protocol::Auto {
         return cfg.source.protocol;
     }
-    let name = pipeline.link().map_or("auto", |l| l.protocol);
-    [Protocol::Frame, Protocol::Teapot, Protocol::Text]
-        .into_iter()
-        .find(|p| p.as_str() == name)
-        .unwrap_or(Protocol::Auto)
+    pipeline.link().map_or(Protocol::Auto, |l| l.protocol)
 }
 
 /// A new, empty directory `DIR/session-<UTC time to the millisecond>` (with `-2`, `-3`, …

@@ -14,7 +14,7 @@ use super::offline::plan;
 use crate::acquisition::{ChunkDecoder, Decoded, Event, LinkSnapshot, LinkState, TimedSample};
 use crate::calibration::Timeline;
 use crate::fusion::FilterSeed;
-use crate::protocol::{LinkStats, Protocol, decoder_for};
+use crate::protocol::{LinkStats, decoder_for};
 use crate::recording::RecordingError;
 use crate::recording::session::{RawChunk, Session};
 
@@ -129,10 +129,7 @@ impl Replayer {
     pub fn open(session: &Session, timeline: Option<Timeline>) -> Result<Replayer, RecordingError> {
         let chunks = session.read_raw()?;
         let plan = plan(&session.events()?);
-        let protocol = [Protocol::Frame, Protocol::Teapot, Protocol::Text]
-            .into_iter()
-            .find(|p| p.as_str() == session.meta.protocol)
-            .unwrap_or(Protocol::Auto);
+        let protocol = session.meta.protocol;
         let first = chunks.first().map_or(0.0, |c| c.t_s);
         let last = chunks.last().map_or(first, |c| c.t_s);
         Ok(Replayer {
@@ -208,7 +205,7 @@ impl Replayer {
             stats: self.base.plus(self.decoder.stats()),
             reconnects: 0,
             paused: self.clock.is_paused(),
-            protocol: self.decoder.name(),
+            protocol: self.decoder.protocol(),
         }
     }
 

@@ -276,11 +276,11 @@ impl Engine {
             .map(|&(id, segment)| {
                 let fusion = old
                     .iter()
-                    .find(|s| s.segment == segment.name())
+                    .find(|s| s.segment == segment)
                     .map_or_else(Default::default, |s| s.fusion);
                 crate::config::SensorConfig {
                     id,
-                    segment: segment.name().into(),
+                    segment,
                     fusion,
                 }
             })

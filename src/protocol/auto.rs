@@ -390,10 +390,10 @@ impl Decoder for AutoDecoder {
         }
     }
 
-    fn name(&self) -> &'static str {
+    fn protocol(&self) -> Protocol {
         match &self.state {
-            State::Sniffing { .. } => "auto",
-            State::Locked(lock) => lock.decoder.name(),
+            State::Sniffing { .. } => Protocol::Auto,
+            State::Locked(lock) => lock.decoder.protocol(),
         }
     }
 }

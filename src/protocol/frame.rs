@@ -71,8 +71,6 @@ pub mod field {
 
 /// Q14 fixed point: 1.0 = 16384.
 pub const Q14_ONE: f64 = 16384.0;
-/// Standard gravity, m/s² (converts accelerometer LSB/g to m/s²).
-pub const STANDARD_GRAVITY: f64 = 9.80665;
 /// 1 gauss = 100 µT.
 const UT_PER_GAUSS: f64 = 100.0;
 /// HMC5883L overflow marker in any magnetometer axis.
@@ -723,7 +721,7 @@ pub fn to_sample(f: &RawSampleFrame, sc: Scales) -> Sample {
         quat_wxyz: f.quat.map(|q| q.map(|x| f64::from(x) / Q14_ONE)),
         accel_mps2: f
             .accel
-            .map(|a| scale3(a, STANDARD_GRAVITY / sc.accel_lsb_per_g)),
+            .map(|a| scale3(a, crate::kinematics::GRAVITY_MPS2 / sc.accel_lsb_per_g)),
         gyro_radps: f
             .gyro
             .map(|g| scale3(g, std::f64::consts::PI / 180.0 / sc.gyro_lsb_per_dps)),
@@ -748,7 +746,7 @@ impl Decoder for FrameDecoder {
         self.stats
     }
 
-    fn name(&self) -> &'static str {
-        "frame"
+    fn protocol(&self) -> crate::protocol::Protocol {
+        crate::protocol::Protocol::Frame
     }
 }

@@ -209,8 +209,8 @@ impl Decoder for TeapotDecoder {
         self.stats
     }
 
-    fn name(&self) -> &'static str {
-        "teapot"
+    fn protocol(&self) -> crate::protocol::Protocol {
+        crate::protocol::Protocol::Teapot
     }
 }
 

@@ -310,7 +310,7 @@ impl Decoder for TextDecoder {
         self.stats
     }
 
-    fn name(&self) -> &'static str {
-        "text"
+    fn protocol(&self) -> crate::protocol::Protocol {
+        crate::protocol::Protocol::Text
     }
 }

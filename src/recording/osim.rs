@@ -34,7 +34,7 @@ pub const MODEL_NAME: &str = "armcap_arm";
 /// OpenSim document version written (4.0 layout; read by OpenSim 4.x).
 const DOCUMENT_VERSION: u32 = 40000;
 /// Standard gravity, m/s², along ground −Y.
-const GRAVITY_MPS2: f64 = 9.80665;
+use crate::kinematics::GRAVITY_MPS2;
 
 /// The model's coordinates, in the order of [`model_coordinates_deg`] and of the MOT columns.
 pub const COORDINATES: [&str; 8] = [

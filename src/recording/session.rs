@@ -21,7 +21,9 @@ use std::io::{BufRead, BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 use super::RecordingError;
-use crate::protocol::{DeviceInfo, Sample, SampleFlags, Seq};
+use crate::calibration::HeadingMode;
+use crate::kinematics::{Segment, Side};
+use crate::protocol::{DeviceInfo, Protocol, Sample, SampleFlags, Seq};
 
 /// Metadata file name.
 pub const META_FILE: &str = "meta.json";
@@ -72,20 +74,20 @@ pub struct SessionMeta {
     pub start_host_time_s: f64,
     /// Where the bytes came from (`sim`, a port path, a replayed session).
     pub source: String,
-    /// Wire protocol name (`frame`, `teapot`, `text`): the one the decoder locked onto, or
-    /// `auto` if it never locked or locked onto different ones in the recording.
-    pub protocol: String,
+    /// Wire protocol (`frame`, `teapot`, `text`): the one the decoder locked onto, or `auto`
+    /// if it never locked or locked onto different ones in the recording.
+    pub protocol: Protocol,
     /// The device's HELLO: the one received before the recording started, else the first one
     /// in it (the writer updates this file when it arrives).
     pub device: Option<DeviceInfo>,
-    /// Sensor id → segment name.
-    pub sensors: BTreeMap<u8, String>,
+    /// Sensor id → segment.
+    pub sensors: BTreeMap<u8, Segment>,
     /// Segment lengths L1..L4 (sternum→neck, neck→shoulder, upper arm, forearm), metres.
     pub segment_lengths_m: [f64; 4],
     /// Arm side, `right` or `left`.
-    pub side: String,
+    pub side: Side,
     /// Heading mode, `shared` or `independent`.
-    pub heading: String,
+    pub heading: HeadingMode,
     /// The full configuration in effect, as TOML text.
     pub config_toml: String,
     /// The subject profile the session was recorded for (`--subject NAME`), if any.
@@ -96,17 +98,13 @@ pub struct SessionMeta {
 impl SessionMeta {
     /// Metadata for a recording starting now, with the default configuration's sensor map and
     /// body (and no snapshot of it: the recorder fills in the one in force).
-    pub fn new(source: &str, protocol: &str, start_host_time_s: f64) -> SessionMeta {
+    pub fn new(source: &str, protocol: Protocol, start_host_time_s: f64) -> SessionMeta {
         let defaults = crate::config::Config::default();
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs_f64())
             .unwrap_or(0.0);
-        let sensors = defaults
-            .sensors
-            .iter()
-            .map(|s| (s.id, s.segment.clone()))
-            .collect();
+        let sensors = defaults.sensors.iter().map(|s| (s.id, s.segment)).collect();
         SessionMeta {
             format_version: FORMAT_VERSION,
             armcap_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -114,12 +112,12 @@ impl SessionMeta {
             start_unix_s: now,
             start_host_time_s,
             source: source.to_string(),
-            protocol: protocol.to_string(),
+            protocol,
             device: None,
             sensors,
             segment_lengths_m: defaults.body.segments_m,
-            side: defaults.body.side.to_string(),
-            heading: defaults.calibration.heading.to_string(),
+            side: defaults.body.side,
+            heading: defaults.calibration.heading,
             config_toml: String::new(),
             subject: None,
         }
@@ -129,8 +127,7 @@ impl SessionMeta {
     pub fn sensor_name(&self, id: u8) -> String {
         self.sensors
             .get(&id)
-            .cloned()
-            .unwrap_or_else(|| id.to_string())
+            .map_or_else(|| id.to_string(), |s| s.name().to_string())
     }
 }
 
@@ -543,10 +540,19 @@ impl Session {
         }
         let text =
             std::fs::read_to_string(&meta_path).map_err(|e| RecordingError::io(&meta_path, e))?;
-        let meta = serde_json::from_str(&text).map_err(|e| RecordingError::Parse {
-            path: meta_path.clone(),
-            line: e.line(),
-            reason: e.to_string(),
+        let de = &mut serde_json::Deserializer::from_str(&text);
+        let meta = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            let inner = e.into_inner();
+            RecordingError::Parse {
+                path: meta_path.clone(),
+                line: inner.line(),
+                reason: if key == "." {
+                    inner.to_string()
+                } else {
+                    format!("{key}: {inner}")
+                },
+            }
         })?;
         let summary_path = dir.join(SUMMARY_FILE);
         let summary = std::fs::read_to_string(&summary_path)

@@ -130,7 +130,7 @@ pub fn time_span(text: &str) -> Option<(f64, f64)> {
 
 /// The OpenSense settings that read a file of [`write_sto`] (see `docs/FORMATS.md`), for
 /// the export's closing message. `torso_forward_axis` is the config's (e.g. `+z`).
-pub fn opensense_hint(text: &str, torso_forward_axis: &str) -> String {
+pub fn opensense_hint(text: &str, torso_forward_axis: crate::kinematics::Axis) -> String {
     let [x, y, z] = SENSOR_TO_OPENSIM_ROTATIONS_RAD;
     let span = time_span(text).map_or(String::new(), |(a, b)| {
         format!("; IMUPlacer calibrates on row 0 (t = {a:.6} s, which must show the T-pose); IK time range {a:.6} {b:.6}")
@@ -189,7 +189,7 @@ mod tests {
         );
         assert_eq!(time_span(&out), Some((1.02, 9.5)));
         assert_eq!(
-            opensense_hint(&out, "+z"),
+            opensense_hint(&out, crate::kinematics::Axis::PosZ),
             "OpenSense: sensor_to_opensim_rotations = -1.5707963 0 0 (IMUPlacer and IK), \
              base_imu_label = torso_imu, base_heading_axis = +z; IMUPlacer calibrates on row 0 \
              (t = 1.020000 s, which must show the T-pose); IK time range 1.020000 9.500000"

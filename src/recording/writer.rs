@@ -176,7 +176,7 @@ impl Recorder {
             .name("recorder".into())
             .spawn(move || {
                 let mut state = WriterState {
-                    sniffing: meta.protocol == crate::protocol::Protocol::Auto.as_str(),
+                    sniffing: meta.protocol == crate::protocol::Protocol::Auto,
                     locked: None,
                     w: writer,
                     meta,
@@ -236,7 +236,7 @@ struct WriterState {
     /// The decoder was started on `auto`: what it locks onto goes into `meta.json`.
     sniffing: bool,
     /// The protocol `auto` locked onto so far (`Some("auto")` once it locked onto two).
-    locked: Option<&'static str>,
+    locked: Option<crate::protocol::Protocol>,
 }
 
 impl WriterState {
@@ -289,8 +289,8 @@ impl WriterState {
 
     /// Follow what an `auto` decoder locked onto into the metadata; true if it changed.
     fn note_protocol(&mut self) -> bool {
-        let auto = crate::protocol::Protocol::Auto.as_str();
-        let Some(name) = self.decoder.as_ref().map(ChunkDecoder::name) else {
+        let auto = crate::protocol::Protocol::Auto;
+        let Some(name) = self.decoder.as_ref().map(ChunkDecoder::protocol) else {
             return false;
         };
         if !self.sniffing || name == auto {
@@ -303,7 +303,7 @@ impl WriterState {
             Some(_) => auto,
         };
         self.locked = Some(next);
-        self.meta.protocol = next.to_string();
+        self.meta.protocol = next;
         true
     }
 
