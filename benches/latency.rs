@@ -156,7 +156,7 @@ impl Consumer {
             std::thread::sleep(next.saturating_duration_since(Instant::now()));
             let _ = self.session.pump(Instant::now());
             let now_s = self.session.now_s();
-            self.app.refresh(self.session.engine.pipeline(), now_s);
+            self.app.refresh(&self.session.engine.status(now_s));
             vis.push((self.seen(), Instant::now()));
             next = (next + frame).max(Instant::now());
         }

@@ -1,8 +1,8 @@
 //! The monitor's state model: what the screen shows, and how actions change it.
 //!
 //! Owns the view model (plain data the UI renders from `&App`), view state (view, orbit,
-//! overlays, freeze) and the dispatch of user [`Action`]s. Domain processing (decoding, fusion,
-//! calibration, kinematics) happens in [`crate::pipeline`]; this module copies its results into
+//! overlays, freeze) and the dispatch of user [`Action`]s. Domain processing happens in the
+//! session engine; this module turns the engine's one status ([`crate::engine::status`]) into
 //! view structs once per frame. Must not touch the terminal or do I/O.
 
 use std::collections::VecDeque;
@@ -57,39 +57,7 @@ impl View {
     }
 }
 
-/// Health state of one sensor, as the health pane shows it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum SensorState {
-    /// Never seen.
-    #[default]
-    Absent,
-    /// Alive, but its filter (board DMP or host) is still settling.
-    Settling,
-    /// Alive and trustworthy.
-    Ok,
-    /// No sample for longer than the stale threshold.
-    Stale,
-    /// Sending invalid data or reporting an error.
-    Error,
-}
-
-impl SensorState {
-    /// Delivering samples (its orientation is current).
-    pub fn is_live(self) -> bool {
-        matches!(self, SensorState::Ok | SensorState::Settling)
-    }
-
-    /// Lower-case label.
-    pub fn label(self) -> &'static str {
-        match self {
-            SensorState::Absent => "absent",
-            SensorState::Settling => "settling",
-            SensorState::Ok => "ok",
-            SensorState::Stale => "stale",
-            SensorState::Error => "error",
-        }
-    }
-}
+pub use crate::acquisition::health::SensorState;
 
 /// One row of the sensor-health pane.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -21,10 +21,10 @@ pub mod live;
 pub mod offline;
 mod recorder;
 pub mod replay;
-pub mod report;
 pub mod sampler;
 pub mod setup;
 pub mod sink;
+pub mod status;
 
 use std::path::PathBuf;
 
@@ -498,8 +498,17 @@ impl Engine {
             crate::protocol::frame::encode_cue(self.cue, &mut bytes);
             fx.commands.push(Command::Send(bytes));
         }
-        for s in &mut self.sinks {
-            s.tick(now_s, &self.pipeline);
+        let mut wanted: Vec<usize> = Vec::new();
+        for (i, s) in self.sinks.iter_mut().enumerate() {
+            if s.wants_status(now_s) {
+                wanted.push(i);
+            }
+        }
+        if !wanted.is_empty() {
+            let status = self.status(now_s);
+            for i in wanted {
+                self.sinks[i].status(&status);
+            }
         }
         fx
     }

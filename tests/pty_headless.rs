@@ -209,9 +209,15 @@ fn headless_monitor_counts_a_replug_behind_a_symlink() {
     let last = lines.last().expect("a final line at exit");
     check_final(last, &device.ledger);
     assert_eq!(last["link"]["reconnects"], 1);
-    // Written in a burst, but the device clock says 100 Hz (a few percent are lost frames).
+    // Written in a burst, but the device clock says 100 Hz (a few percent are lost frames):
+    // never the burst's thousands. Once the stream has been silent for the stale time, the
+    // rate falls with the silence (it stopped), on either clock.
     for name in ["torso", "upper_arm", "forearm"] {
-        let r = last["sensors"][name]["rate_hz"].as_f64().expect("rate");
-        assert!((85.0..=101.0).contains(&r), "{name}: {r} Hz");
+        let s = &last["sensors"][name];
+        let r = s["rate_hz"].as_f64().expect("rate");
+        assert!(r <= 101.0, "{name}: {r} Hz");
+        if s["state"] != "stale" {
+            assert!(r >= 85.0, "{name}: {r} Hz while {}", s["state"]);
+        }
     }
 }

@@ -195,7 +195,12 @@ fn a_damaged_meta_json_is_refused_with_the_field_named() {
         ),
         // A typed field with a value it cannot have: refused when the session is opened,
         // with the key and its line.
-        ("no such side", |v| v["side"] = "middle".into(), "side: unknown variant `middle`", &[]),
+        (
+            "no such side",
+            |v| v["side"] = "middle".into(),
+            "side: unknown variant `middle`",
+            &[],
+        ),
         (
             "no such heading mode",
             |v| v["heading"] = "sideways".into(),

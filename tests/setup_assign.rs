@@ -70,7 +70,7 @@ fn identify_names_the_board_being_moved_and_nothing_when_still() {
         .expect("the row is highlighted");
     assert_eq!((view.id, view.segment.as_deref()), (0, Some("torso")));
     assert_eq!(view.slot.as_deref(), Some("Wire ch0"), "the HELLO's slot");
-    let report = armcap::engine::report::report(&h.sim.engine, h.now_s);
+    let report = h.sim.engine.status(h.now_s);
     let json = serde_json::to_value(&report).expect("json");
     assert_eq!(json["setup"]["identify"]["sensor"], 0, "{json}");
     assert_eq!(json["setup"]["identify"]["slot"], "Wire ch0");

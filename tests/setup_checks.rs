@@ -127,7 +127,7 @@ fn run(setup: &Setup) -> Outcome {
     }
     let p = h.engine.pipeline();
     let q = &p.calibration().expect("calibrated").calibration.quality;
-    let report = armcap::engine::report::report(&h.engine, h.now_s);
+    let report = h.engine.status(h.now_s);
     Outcome {
         failed: None,
         suspected: q.suspected.clone(),

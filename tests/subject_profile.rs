@@ -122,7 +122,7 @@ fn a_restart_gives_the_same_angles_without_calibrating() {
     let header = draw_header(&second);
     assert!(header.contains("cal T+N 60 min ago"), "{header}");
     assert!(header.contains("restored: h resets heading"), "{header}");
-    let json = armcap::engine::report::report(&second.sim.engine, second.now_s);
+    let json = second.sim.engine.status(second.now_s);
     let age = json.calibration.age_s.expect("age");
     assert!((age - RESTART_AFTER_S - 20.0).abs() < 1.0, "{age}");
     assert!(json.setup.calibration_restored);

@@ -100,7 +100,7 @@ fn a_sensor_that_stops_turns_stale_within_half_a_second() {
     // The source goes silent: only time advances.
     h.now_s += 0.6;
     h.refresh();
-    let states: Vec<_> = h.app.sensors.iter().map(|s| s.state.label()).collect();
+    let states: Vec<_> = h.app.sensors.iter().map(|s| s.state.name()).collect();
     assert_eq!(states, ["stale", "stale", "stale"]);
 }
 
@@ -201,14 +201,15 @@ fn disconnect(h: &mut Harness, reason: &str) {
 #[test]
 fn link_reason_rec_and_frozen_are_on_screen_at_every_size() {
     let mut h = calibrated();
-    h.app.recording = Some(RecordingView::default());
     h.app.frozen = true;
     disconnect(&mut h, "/dev/ttyACM0: no such device (unplugged?)");
     // Frozen: the view keeps the last frame; the link line is from before the freeze, so
-    // refresh the link first, then freeze.
+    // refresh the link first, then freeze. (The indicator stands for a recording: the
+    // harness's engine records nothing, and a refresh shows what the engine says.)
     h.app.frozen = false;
     h.refresh();
     h.app.frozen = true;
+    h.app.recording = Some(RecordingView::default());
     for (w, rows) in SIZES {
         let text = screen(&h.app, w, rows);
         let header = text.lines().next().expect("header");
@@ -456,7 +457,7 @@ fn one_teapot_sensor_says_the_others_need_the_armcap_firmware() {
     let mut app = App::new(&cfg, "/dev/ttyACM0".into());
     app.show_log = false;
     app.color = false;
-    app.refresh(engine.pipeline(), now);
+    app.refresh(&engine.status(now));
     for (w, rows) in [(40, 12), (80, 24), (120, 40)] {
         let text = screen(&app, w, rows);
         assert!(

@@ -83,7 +83,7 @@ impl Live {
         let t = Instant::now();
         self.h.ingest(&bytes);
         self.h.end_frame();
-        self.app.refresh(self.h.engine.pipeline(), self.h.now_s);
+        self.app.refresh(&self.h.engine.status(self.h.now_s));
         t.elapsed()
     }
 }

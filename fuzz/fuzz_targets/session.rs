@@ -259,5 +259,5 @@ fn replay(session: &Session, cfg: &Config) {
     let pos = r.pump(&mut e, 1e9);
     assert!(inside(pos), "playhead {pos} outside {first}..{last}");
     let _ = r.status(1e9);
-    let _ = armcap::engine::report::report(&e, pos);
+    let _ = e.status(pos);
 }

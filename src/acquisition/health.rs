@@ -61,10 +61,11 @@ const US_PER_S: f64 = 1e6;
 const MS_PER_S: f64 = 1e3;
 
 /// Overall verdict for one sensor, worst first.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SensorState {
     /// Never seen (or the device reports it absent).
+    #[default]
     Absent,
     /// Device error, frozen stream or an invalid latest quaternion.
     Error,
@@ -77,6 +78,11 @@ pub enum SensorState {
 }
 
 impl SensorState {
+    /// Delivering samples (its orientation is current).
+    pub fn is_live(self) -> bool {
+        matches!(self, SensorState::Ok | SensorState::Settling)
+    }
+
     /// Lowercase name for JSON and the UI.
     pub fn name(self) -> &'static str {
         match self {
@@ -402,14 +408,15 @@ impl SensorTracker {
         };
         let n = (ticks.len() - 1) as f64;
         // A stream that stopped (stale) counts its silence too, so its rate falls at once
-        // instead of holding the last value until the window empties.
-        let span = if now_s - last.rx_s > st.stale_after_s {
-            now_s - first.rx_s
+        // instead of holding the last value until the window empties — on either clock.
+        let silence = if now_s - last.rx_s > st.stale_after_s {
+            now_s - last.rx_s
         } else {
-            last.rx_s - first.rx_s
+            0.0
         };
+        let span = last.rx_s - first.rx_s + silence;
         let rate = if span > 0.0 { n / span } else { 0.0 };
-        let dev_span = last.dev_s.zip(first.dev_s).map(|(l, f)| l - f);
+        let dev_span = last.dev_s.zip(first.dev_s).map(|(l, f)| l - f + silence);
         let dev_rate = dev_span.filter(|s| *s > 0.0).map(|s| n / s);
         let intervals: Vec<f64> = ticks
             .windows(2)

@@ -1,19 +1,20 @@
-//! Copying the pipeline's state into the view model, once per frame.
+//! Turning the engine's [`Status`] into the view model, once per frame: facts into the words
+//! and rows the UI draws.
 //!
-//! Owns the translation from domain types (health, filter status, calibration, kinematics)
-//! into the plain view structs the UI draws. Must not do I/O.
+//! Owns the translation from the status (health, filter states, calibration, kinematics) into
+//! the plain view structs of [`App`]. Must not do I/O nor read the engine any other way.
 
 use super::{
     AnglesView, App, CalibrationView, ElbowView, FigureView, FilterView, GuidedView, HeadingView,
-    LinkView, SensorState, SensorView, ShoulderView,
+    LinkView, RecordingView, SensorView, ShoulderView,
 };
-use crate::acquisition::health::{SensorHealth, SensorState as HealthState};
-use crate::calibration::{Phase, Pose};
+use crate::calibration::Pose;
 use crate::config::Config;
-use crate::fusion::{FilterState, Mode};
-use crate::kinematics::{JointPositions, Segment, SegmentOrientations, forward, quat_to_wxyz};
-use crate::pipeline::magcal::TARGET_COVERAGE;
-use crate::pipeline::{MagCapture, Pipeline};
+use crate::engine::status::{
+    AnglesStatus, FilterStatus, GuidedStatus, MagStatus, SensorStatus, Status,
+};
+use crate::fusion::Mode;
+use crate::kinematics::{JointPositions, Segment, SegmentOrientations, forward};
 
 impl App {
     /// A fresh view model for `cfg`, showing `source` in the header.
@@ -34,27 +35,36 @@ impl App {
         }
     }
 
-    /// Refresh every view from `p` at `now_s`. Does nothing while frozen (but time moves on).
-    pub fn refresh(&mut self, p: &Pipeline, now_s: f64) {
-        self.now_s = now_s;
+    /// Refresh every view from the engine's status `s` (its `t` is now). While frozen only
+    /// time and the recording indicator move on (acquisition and recording go on).
+    pub fn refresh(&mut self, s: &Status) {
+        self.now_s = s.t;
+        self.recording = s.recording.as_ref().map(|r| RecordingView {
+            dir: r.dir.clone(),
+            elapsed_s: r.elapsed_s,
+            dropped: r.dropped,
+            error: r.error.clone(),
+        });
         if self.frozen {
             return;
         }
-        self.refresh_sensors(p, now_s);
-        self.refresh_link(p);
-        self.refresh_calibration(p, now_s);
-        self.refresh_heading(p);
-        self.refresh_kinematics(p, now_s);
+        self.refresh_sensors(s);
+        self.refresh_link(s);
+        self.refresh_calibration(s);
+        self.refresh_heading(s);
+        self.refresh_kinematics(s);
+        self.refresh_setup(s);
+        self.truth = s.sim_angles.as_ref().map(AnglesStatus::values);
     }
 
-    fn refresh_heading(&mut self, p: &Pipeline) {
-        let h = p.heading_correction_status();
+    fn refresh_heading(&mut self, s: &Status) {
+        let h = &s.heading_correction;
         self.heading = HeadingView {
             mode: h.mode.to_string(),
             elbow: h.elbow.filter(|e| e.active).map(|e| ElbowView {
                 offset_deg: e.offset_deg,
                 sigma_deg: e.sigma_deg,
-                drift_rate_deg_per_min: e.drift_rate_deg_per_min,
+                drift_rate_deg_per_min: e.drift_deg_per_min,
                 needs_motion: e.needs_motion,
             }),
             shoulder: h.shoulder.map(|s| ShoulderView {
@@ -64,25 +74,25 @@ impl App {
         };
     }
 
-    fn refresh_link(&mut self, p: &Pipeline) {
-        let Some(l) = p.link() else { return };
+    fn refresh_link(&mut self, s: &Status) {
+        let l = &s.link;
+        let Some(protocol) = l.protocol else {
+            return; // no link report yet
+        };
         self.link = LinkView {
             state: if l.paused {
                 "paused".into()
             } else {
                 l.state.name().into()
             },
-            reason: match &l.state {
-                crate::acquisition::LinkState::Disconnected { reason } => Some(reason.clone()),
-                _ => None,
-            },
-            protocol: l.protocol.to_string(),
-            bytes: l.stats.bytes,
-            frames: l.stats.frames,
-            crc_errors: l.stats.crc_errors,
-            framing_errors: l.stats.framing_errors,
-            parse_errors: l.stats.parse_errors,
-            lost_frames: l.stats.lost_frames,
+            reason: l.reason.clone(),
+            protocol: protocol.to_string(),
+            bytes: l.bytes,
+            frames: l.frames,
+            crc_errors: l.crc_errors,
+            framing_errors: l.framing_errors,
+            parse_errors: l.parse_errors,
+            lost_frames: l.lost_frames,
             reconnects: l.reconnects,
             total_rate_hz: self
                 .sensors
@@ -93,86 +103,91 @@ impl App {
         };
     }
 
-    fn refresh_sensors(&mut self, p: &Pipeline, now_s: f64) {
-        let cal_at = p.calibration().map(|c| c.at_s);
-        self.sensors = p
-            .sensors()
-            .map(|(id, segment)| {
-                let h = p.health().sensor(id, now_s);
-                sensor_view(id, segment, h.as_ref(), p, cal_at.map(|t| now_s - t))
+    fn refresh_sensors(&mut self, s: &Status) {
+        let cal_ago = s.calibration.made_at_s.map(|t| s.t - t);
+        let mut mapped: Vec<(Segment, &SensorStatus)> = s
+            .sensors
+            .values()
+            .filter_map(|h| Some((h.segment?, h)))
+            .collect();
+        mapped.sort_by_key(|(seg, _)| seg.index());
+        self.sensors = mapped
+            .iter()
+            .map(|(seg, h)| SensorView {
+                segment: seg.name().into(),
+                quat_wxyz: h.quat.unwrap_or([0.0; 4]),
+                calibrated_ago_s: cal_ago,
+                slot: h.slot.clone(),
+                ..sensor_view(h)
             })
             .collect();
-        self.unmapped = p
-            .health()
-            .snapshot(now_s)
+        self.unmapped = s
             .sensors
-            .iter()
-            .filter(|h| h.samples > 0 && !p.sensors().any(|(id, _)| id == h.id))
-            .map(|h| unmapped_view(h, p))
+            .values()
+            .filter(|h| h.samples > 0 && h.segment.is_none())
+            .map(|h| SensorView {
+                segment: UNMAPPED.into(),
+                ..sensor_view(h)
+            })
             .collect();
-        self.missing_segments = p
-            .unmapped_segments()
+        self.missing_segments = s
+            .setup
+            .missing_segments
             .iter()
-            .map(|s| s.name().to_string())
+            .map(|seg| seg.name().to_string())
             .collect();
-        self.filters = Segment::ALL
-            .iter()
-            .filter_map(|seg| filter_view(*seg, p, now_s))
-            .collect();
+        let mut filters: Vec<&FilterStatus> = s.filter.values().collect();
+        filters.sort_by_key(|f| f.segment.index());
+        self.filters = filters.into_iter().map(filter_view).collect();
     }
 
-    fn refresh_calibration(&mut self, p: &Pipeline, now_s: f64) {
+    fn refresh_calibration(&mut self, s: &Status) {
+        let st = &s.calibration;
         let c = &mut self.calibration;
-        match p.calibration() {
-            Some(a) => {
-                c.calibrated_at_s = Some(a.at_s);
-                c.kind = a.calibration.quality.method.label().into();
-                c.quality = a.calibration.quality.summary();
-                c.warnings = a.calibration.quality.warnings.len();
-            }
-            None => {
-                c.calibrated_at_s = None;
-                c.kind.clear();
-                c.quality.clear();
-                c.warnings = 0;
-            }
-        }
-        let since = p.guided_finished_at_s().map(|t| now_s - t);
-        c.guided = guided_view(&p.guided().phase(), p.countdown_s(), since);
-        if let Some(cap) = p.mag_capture() {
-            c.guided = Some(mag_view(cap, p, now_s));
+        c.heading_mode = st.heading.to_string();
+        c.calibrated_at_s = st.made_at_s;
+        c.kind = st.kind.map_or(String::new(), |k| k.label().into());
+        c.quality = st.quality.clone().unwrap_or_default();
+        c.warnings = st.solve_warnings.len();
+        c.guided = st.guided.as_ref().and_then(guided_view);
+        if let Some(mag) = &st.magnetometer {
+            c.guided = Some(mag_view(mag, s));
         }
     }
 
-    fn refresh_kinematics(&mut self, p: &Pipeline, now_s: f64) {
-        let Some(out) = p.output() else {
+    fn refresh_kinematics(&mut self, s: &Status) {
+        let Some(a) = s.angles.as_ref() else {
             self.figure = None;
             self.angles = None;
             return;
         };
-        self.figure = Some(figure(&out.positions));
-        let a = &out.angles;
+        if let Some(p) = &a.positions {
+            let v = glam::DVec3::from_array;
+            self.figure = Some(FigureView {
+                joints: [
+                    glam::DVec3::ZERO,
+                    v(p.neck),
+                    v(p.shoulder),
+                    v(p.elbow),
+                    v(p.wrist),
+                ],
+            });
+        }
         let values = [
-            (a.shoulder_plane_deg, a.plane_valid),
-            (a.shoulder_elevation_deg, true),
-            (a.shoulder_rotation_deg, true),
-            (a.elbow_flexion_deg, true),
-            (a.forearm_rotation_deg, true),
+            (a.shoulder_plane, a.plane_valid.unwrap_or(true)),
+            (a.shoulder_elevation, true),
+            (a.shoulder_rotation, true),
+            (a.elbow_flexion, true),
+            (a.forearm_rotation, true),
         ];
         let reset = std::mem::take(&mut self.reset_rom) || self.angles.is_none();
         let view = self.angles.get_or_insert_with(AnglesView::default);
         view.update(values, reset);
-        let isb = &a.isb;
-        view.isb_deg = Some((
-            [
-                isb.plane_of_elevation_deg,
-                isb.elevation_deg,
-                isb.axial_rotation_deg,
-            ],
-            isb.valid,
-        ));
-        self.elbow_history.push(now_s, a.elbow_flexion_deg);
-        self.elevation_history.push(now_s, a.shoulder_elevation_deg);
+        view.isb_deg = a
+            .isb
+            .map(|isb| ([isb.plane, isb.elevation, isb.rotation], isb.valid));
+        self.elbow_history.push(s.t, a.elbow_flexion);
+        self.elevation_history.push(s.t, a.shoulder_elevation);
     }
 }
 
@@ -182,51 +197,18 @@ fn figure(p: &JointPositions) -> FigureView {
     }
 }
 
-fn sensor_view(
-    id: u8,
-    segment: Segment,
-    h: Option<&SensorHealth>,
-    p: &Pipeline,
-    cal_ago: Option<f64>,
-) -> SensorView {
-    let orientation = p.raw_orientations_partial(segment);
-    let Some(h) = h else {
-        return SensorView {
-            segment: segment.name().into(),
-            id,
-            ..SensorView::default()
-        };
-    };
+/// The health columns of a sensor's row.
+fn sensor_view(h: &SensorStatus) -> SensorView {
     SensorView {
-        segment: segment.name().into(),
-        id,
-        state: state_of(h.state),
-        rate_hz: h.rate_hz,
-        nominal_rate_hz: p.nominal_rate_hz(id),
-        samples: h.samples,
-        lost: h.lost,
-        invalid: h.invalid,
-        norm_error: h.last_norm_error.unwrap_or(0.0),
-        age_ms: h.age_s.map(age_ms),
-        quat_wxyz: orientation.map_or([0.0; 4], quat_to_wxyz),
-        calibrated_ago_s: cal_ago,
-        slot: p.slot(id).map(|s| s.label()),
-    }
-}
-
-/// A sensor the device streams but the config does not map: its health only.
-fn unmapped_view(h: &SensorHealth, p: &Pipeline) -> SensorView {
-    SensorView {
-        segment: UNMAPPED.into(),
         id: h.id,
-        state: state_of(h.state),
+        state: h.state,
         rate_hz: h.rate_hz,
-        nominal_rate_hz: p.nominal_rate_hz(h.id),
+        nominal_rate_hz: h.nominal_rate_hz,
         samples: h.samples,
         lost: h.lost,
         invalid: h.invalid,
-        norm_error: h.last_norm_error.unwrap_or(0.0),
-        age_ms: h.age_s.map(age_ms),
+        norm_error: h.norm_error.unwrap_or(0.0),
+        age_ms: h.age_ms.map(age_ms),
         ..SensorView::default()
     }
 }
@@ -234,52 +216,28 @@ fn unmapped_view(h: &SensorHealth, p: &Pipeline) -> SensorView {
 /// The segment column of a sensor no `[[sensor]]` entry maps.
 pub const UNMAPPED: &str = "unmapped";
 
-fn state_of(s: HealthState) -> SensorState {
-    match s {
-        HealthState::Absent => SensorState::Absent,
-        HealthState::Error => SensorState::Error,
-        HealthState::Stale => SensorState::Stale,
-        HealthState::Settling => SensorState::Settling,
-        HealthState::Ok => SensorState::Ok,
-    }
-}
-
 /// Age in ms, rounded to 10 ms (finer only flickers).
-fn age_ms(age_s: f64) -> f64 {
-    (age_s * 100.0).round() * 10.0
+fn age_ms(age_ms: f64) -> f64 {
+    (age_ms / 10.0).round() * 10.0
 }
 
-fn filter_view(segment: Segment, p: &Pipeline, now_s: f64) -> Option<FilterView> {
-    let (mode, status) = p.filter_status(segment)?;
-    let source = match mode {
+fn filter_view(f: &FilterStatus) -> FilterView {
+    let source = match f.source {
         Mode::Board => "board DMP",
         Mode::Host6d => "host 6D",
         Mode::Host9d => "host 9D",
     };
-    let mut v = FilterView {
-        segment: segment.name().into(),
+    FilterView {
+        segment: f.segment.name().into(),
         source: source.into(),
-        ..FilterView::default()
-    };
-    match status {
-        Some(s) => {
-            v.state = match s.state {
-                FilterState::Initialising => "initialising".into(),
-                FilterState::Converged => "converged".into(),
-            };
-            v.at_rest = s.at_rest.value;
-            let b = s.gyro_bias_radps.map(f64::to_degrees);
-            v.gyro_bias_dps = Some(b);
-            v.accel_rejected = s.accel_rejected.value.then_some(s.accel_error_deg);
-            if s.heading_from_mag {
-                v.mag = Some((s.mag_norm_ut, s.mag_dip_deg, s.mag_disturbed.value));
-                v.mag_acquiring = s.mag_ref_norm_ut <= 0.0;
-            }
-        }
-        None => v.state = p.board_state(segment, now_s),
+        state: f.state.to_string(),
+        at_rest: f.rest.unwrap_or(false),
+        gyro_bias_dps: f.bias_dps,
+        accel_rejected: f.accel_rejected_deg,
+        mag: f.mag.map(|m| (m.norm_ut, m.dip_deg, m.disturbed)),
+        mag_acquiring: f.mag.is_some_and(|m| m.acquiring),
+        heading_drift_deg: f.drift_deg,
     }
-    v.heading_drift_deg = p.heading_drift_deg(segment);
-    Some(v)
 }
 
 /// How long the result of a guided calibration stays on screen, s.
@@ -297,12 +255,7 @@ fn pose_hint(pose: Pose) -> (&'static str, &'static str) {
     }
 }
 
-fn guided_view(phase: &Phase, countdown_s: f64, since_finish_s: Option<f64>) -> Option<GuidedView> {
-    let shown_s = match phase {
-        Phase::Done(q) if !q.warnings.is_empty() => WARNED_RESULT_SHOWN_S,
-        _ => RESULT_SHOWN_S,
-    };
-    let recent = since_finish_s.is_some_and(|s| s < shown_s);
+fn guided_view(g: &GuidedStatus) -> Option<GuidedView> {
     let view = |title: String, detail: String, progress: f64| {
         Some(GuidedView {
             title,
@@ -310,11 +263,14 @@ fn guided_view(phase: &Phase, countdown_s: f64, since_finish_s: Option<f64>) -> 
             progress,
         })
     };
-    match phase {
-        Phase::Idle => None,
-        Phase::Countdown { pose, remaining_s } => {
+    match g {
+        GuidedStatus::Countdown {
+            pose,
+            remaining_s,
+            countdown_s,
+        } => {
             let (name, hint) = pose_hint(*pose);
-            let done = if countdown_s > 0.0 {
+            let done = if *countdown_s > 0.0 {
                 1.0 - remaining_s / countdown_s
             } else {
                 1.0
@@ -325,7 +281,7 @@ fn guided_view(phase: &Phase, countdown_s: f64, since_finish_s: Option<f64>) -> 
                 done,
             )
         }
-        Phase::Capturing {
+        GuidedStatus::Capturing {
             pose,
             progress,
             rejection,
@@ -336,20 +292,33 @@ fn guided_view(phase: &Phase, countdown_s: f64, since_finish_s: Option<f64>) -> 
                 .map_or("capturing… keep still".into(), |e| format!("again: {e}"));
             view(format!("Hold the {name} still"), detail, *progress)
         }
-        Phase::Done(q) if recent => Some(done_view(q)),
-        Phase::Failed(why) if recent => view("Calibration failed".into(), why.clone(), 0.0),
-        Phase::Done(_) | Phase::Failed(_) => None,
+        GuidedStatus::Done {
+            summary,
+            warnings,
+            since_s,
+        } => {
+            let shown_s = if warnings.is_empty() {
+                RESULT_SHOWN_S
+            } else {
+                WARNED_RESULT_SHOWN_S
+            };
+            (*since_s < shown_s).then(|| done_view(summary, warnings))
+        }
+        GuidedStatus::Failed { why, since_s } if *since_s < RESULT_SHOWN_S => {
+            view("Calibration failed".into(), why.clone(), 0.0)
+        }
+        GuidedStatus::Failed { .. } => None,
     }
 }
 
 /// A finished calibration: its summary and every warning on a line of its own (the overlay
 /// wraps them; none is cut).
-fn done_view(q: &crate::calibration::CalibrationQuality) -> GuidedView {
-    let detail = std::iter::once(q.summary())
-        .chain(q.warnings.iter().map(|w| format!("warning: {w}")))
+fn done_view(summary: &str, warnings: &[String]) -> GuidedView {
+    let detail = std::iter::once(summary.to_string())
+        .chain(warnings.iter().map(|w| format!("warning: {w}")))
         .collect::<Vec<_>>()
         .join("\n");
-    let title = if q.warnings.is_empty() {
+    let title = if warnings.is_empty() {
         "Calibrated"
     } else {
         "Calibrated, with warnings"
@@ -362,25 +331,27 @@ fn done_view(q: &crate::calibration::CalibrationQuality) -> GuidedView {
 }
 
 /// The magnetometer capture as an overlay: coverage per sensor and the weakest as progress.
-fn mag_view(cap: &MagCapture, p: &Pipeline, now_s: f64) -> GuidedView {
-    let progress = cap.progress();
+fn mag_view(mag: &MagStatus, s: &Status) -> GuidedView {
     let name = |id: u8| {
-        p.sensors()
-            .find(|(i, _)| *i == id)
-            .map_or_else(|| id.to_string(), |(_, s)| s.name().to_string())
+        s.sensors
+            .values()
+            .find(|h| h.id == id)
+            .and_then(|h| h.segment)
+            .map_or_else(|| id.to_string(), |seg| seg.name().to_string())
     };
-    let detail = progress
+    let detail = mag
+        .coverage
         .iter()
-        .map(|m| format!("{} {:.0}%", name(m.id), 100.0 * m.coverage))
+        .map(|(id, c)| format!("{} {:.0}%", name(*id), 100.0 * c))
         .collect::<Vec<_>>()
         .join(" · ");
-    let weakest = progress.iter().map(|m| m.coverage).fold(1.0, f64::min);
+    let weakest = mag.coverage.iter().map(|(_, c)| *c).fold(1.0, f64::min);
     GuidedView {
         title: format!(
             "Turn each sensor slowly in all directions ({:.0} s)",
-            cap.elapsed_s(now_s)
+            mag.elapsed_s
         ),
         detail,
-        progress: (weakest / TARGET_COVERAGE).min(1.0),
+        progress: (weakest / mag.target_coverage).min(1.0),
     }
 }

@@ -2,11 +2,10 @@
 //! assignment's steps and result, the subject profile, a restored calibration, and a set-up
 //! mistake found after calibrating (arm boards swapped).
 //!
-//! Owns copying the engine's set-up state into [`SetupView`] once per frame. Must not do I/O.
+//! Owns turning the status's set-up part into [`SetupView`] once per frame. Must not do I/O.
 
 use super::App;
-use crate::engine::Engine;
-use crate::setup::AssignmentPhase;
+use crate::engine::status::{AssignmentState, Status};
 use crate::setup::assign::{ORDER, instruction};
 
 /// How long a set-up mistake found after calibrating stays on screen, s.
@@ -52,7 +51,7 @@ pub struct SetupView {
     /// The calibration in force was restored from the subject profile.
     pub calibration_restored: bool,
     /// Mapped sensors that have sent nothing since the source connected
-    /// ([`Engine::absent_sensors`]).
+    /// ([`crate::engine::Engine::absent_sensors`]).
     pub absent: Vec<AbsentView>,
 }
 
@@ -68,54 +67,53 @@ pub struct AbsentView {
 }
 
 impl App {
-    /// Refresh the set-up view from `engine` at `now_s` (not while frozen).
-    pub fn refresh_setup(&mut self, engine: &Engine, now_s: f64) {
-        if self.frozen {
-            return;
-        }
-        let identified = engine.identified().map(|n| IdentifiedView {
-            id: n.id,
-            segment: segment_of(engine, n.id),
-            slot: slot_label(engine, n.id),
-            rate_dps: n.rate_dps,
-            moving: n.moving,
+    /// Refresh the set-up view from the status `s`.
+    pub(super) fn refresh_setup(&mut self, s: &Status) {
+        let st = &s.setup;
+        let identified = st.identify.as_ref().and_then(|i| {
+            Some(IdentifiedView {
+                id: i.sensor?,
+                segment: i.segment.map(|seg| seg.name().to_string()),
+                slot: i.slot.clone(),
+                rate_dps: i.rate_dps.unwrap_or(0.0),
+                moving: i.moving,
+            })
         });
-        let overlay = assignment_overlay(engine)
-            .or_else(|| setup_warning(engine, now_s))
+        let overlay = assignment_overlay(s)
+            .or_else(|| setup_warning(s))
             .or_else(|| {
-                engine
-                    .identify_active()
+                st.identify
+                    .is_some()
                     .then(|| identify_overlay(identified.as_ref()))
             });
         self.setup = SetupView {
-            identify_active: engine.identify_active(),
+            identify_active: st.identify.is_some(),
             identified,
             overlay,
-            subject: engine.subject().map(|p| p.name.clone()),
-            calibration_restored: engine.calibration_restored(),
-            absent: engine
-                .absent_sensors(now_s)
+            subject: st.subject.clone(),
+            calibration_restored: st.calibration_restored,
+            absent: st
+                .absent
                 .iter()
                 .map(|a| AbsentView {
                     id: a.id,
                     segment: a.segment.name().to_string(),
-                    sentence: a.to_string(),
+                    sentence: a.sentence.clone(),
                 })
                 .collect(),
         };
     }
 }
 
-fn slot_label(engine: &Engine, id: u8) -> Option<String> {
-    engine.pipeline().slot(id).map(|s| s.label())
+/// The wiring slot of sensor `id`, from the status.
+fn slot_label(s: &Status, id: u8) -> Option<String> {
+    s.sensors.values().find(|h| h.id == id)?.slot.clone()
 }
 
-fn segment_of(engine: &Engine, id: u8) -> Option<String> {
-    engine
-        .pipeline()
-        .sensors()
-        .find(|(i, _)| *i == id)
-        .map(|(_, s)| s.name().to_string())
+/// The segment sensor `id` is mapped to now.
+fn segment_of(s: &Status, id: u8) -> Option<String> {
+    let seg = s.sensors.values().find(|h| h.id == id)?.segment?;
+    Some(seg.name().to_string())
 }
 
 fn identify_overlay(named: Option<&IdentifiedView>) -> SetupOverlay {
@@ -146,24 +144,21 @@ fn identify_overlay(named: Option<&IdentifiedView>) -> SetupOverlay {
     }
 }
 
-fn assignment_overlay(engine: &Engine) -> Option<SetupOverlay> {
-    match engine.assignment() {
-        AssignmentPhase::Idle => None,
-        AssignmentPhase::Step {
-            step,
-            segment,
-            measuring,
-            progress,
-            rates,
-        } => {
+fn assignment_overlay(s: &Status) -> Option<SetupOverlay> {
+    let a = &s.setup.assignment;
+    match a.state {
+        AssignmentState::Idle => None,
+        AssignmentState::Running => {
+            let segment = a.step?;
             let threshold = crate::setup::IdentifySettings::DEFAULT.threshold_dps;
-            let moving: Vec<String> = rates
+            let moving: Vec<String> = a
+                .rates
                 .iter()
                 .filter(|(_, r)| *r > threshold)
                 .map(|(id, r)| {
                     format!(
                         "{id} ({}) {r:.0} °/s",
-                        segment_of(engine, *id).unwrap_or_else(|| "unmapped".into())
+                        segment_of(s, *id).unwrap_or_else(|| "unmapped".into())
                     )
                 })
                 .collect();
@@ -172,11 +167,15 @@ fn assignment_overlay(engine: &Engine) -> Option<SetupOverlay> {
             } else {
                 format!("moving: sensor {}", moving.join(", "))
             };
-            let phase = if measuring { "measuring" } else { "get ready" };
+            let phase = if a.measuring {
+                "measuring"
+            } else {
+                "get ready"
+            };
             Some(SetupOverlay {
                 title: format!(
                     "Sensor assignment {}/{}: move the {}",
-                    step + 1,
+                    a.step_index.unwrap_or(0) + 1,
                     ORDER.len(),
                     segment.name().replace('_', " ")
                 ),
@@ -185,17 +184,18 @@ fn assignment_overlay(engine: &Engine) -> Option<SetupOverlay> {
                     moving,
                     "Esc cancels".into(),
                 ],
-                progress: Some(progress),
+                progress: Some(a.progress),
             })
         }
-        AssignmentPhase::Proposed { proposal, .. } => {
-            let mut lines: Vec<String> = proposal
-                .map()
+        AssignmentState::Proposed => {
+            let mut lines: Vec<String> = a
+                .proposal
                 .iter()
-                .map(|&(id, seg)| {
+                .flatten()
+                .map(|&(seg, id)| {
                     let mut what = vec![format!("{seg}: sensor {id}")];
-                    what.extend(slot_label(engine, id));
-                    match segment_of(engine, id) {
+                    what.extend(slot_label(s, id));
+                    match segment_of(s, id) {
                         Some(n) if n == seg.name() => {}
                         Some(n) => what.push(format!("now {n}")),
                         None => what.push("now unmapped".into()),
@@ -210,26 +210,26 @@ fn assignment_overlay(engine: &Engine) -> Option<SetupOverlay> {
                 progress: None,
             })
         }
-        AssignmentPhase::Failed(why) => Some(SetupOverlay {
+        AssignmentState::Failed => Some(SetupOverlay {
             title: "Sensor assignment failed".into(),
-            lines: vec![why, "a runs it again, Esc closes".into()],
+            lines: vec![
+                a.message.clone().unwrap_or_default(),
+                "a runs it again, Esc closes".into(),
+            ],
             progress: None,
         }),
     }
 }
 
 /// A set-up mistake the motion check found in the calibration in force, for a while after.
-fn setup_warning(engine: &Engine, now_s: f64) -> Option<SetupOverlay> {
-    let p = engine.pipeline();
-    let at = p.setup_fault_at_s()?;
-    if now_s - at > SETUP_WARNING_SHOWN_S {
+fn setup_warning(s: &Status) -> Option<SetupOverlay> {
+    let fault = s.setup.fault.as_ref()?;
+    if fault.age_s > SETUP_WARNING_SHOWN_S {
         return None;
     }
-    let q = &p.calibration()?.calibration.quality;
-    let fault = q.suspected.first()?;
     Some(SetupOverlay {
         title: "Check the sensors".into(),
-        lines: vec![fault.message()],
+        lines: vec![fault.message.clone()],
         progress: None,
     })
 }

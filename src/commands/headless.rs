@@ -1,6 +1,6 @@
 //! `armcap monitor --headless` and `armcap record`: the session engine without a screen. One
 //! JSON object per line on stdout, once a second and once more at exit
-//! ([`crate::engine::report`]); operator commands one per line on stdin
+//! ([`crate::engine::status`]); operator commands one per line on stdin
 //! ([`crate::engine::command`]); replies, link changes and the log on stderr.
 //!
 //! Owns the loop: pump the engine, read stdin, print reports, stop on `quit`, `--duration`,
@@ -20,7 +20,7 @@ use crate::acquisition::LinkState;
 use crate::config::Config;
 use crate::engine::command::{Line, parse_line};
 use crate::engine::driver::Driver;
-use crate::engine::{Effects, EngineCommand, report};
+use crate::engine::{Effects, EngineCommand};
 
 /// Period of the report lines.
 pub const REPORT_INTERVAL: Duration = Duration::from_secs(1);
@@ -307,7 +307,7 @@ impl Headless {
 
     fn write_line(&mut self, out: &mut dyn Write) -> anyhow::Result<()> {
         let now = self.driver.now_s();
-        let line = serde_json::to_string(&report::report(self.driver.engine(), now))
+        let line = serde_json::to_string(&self.driver.engine().status(now))
             .context("encoding the report")?;
         writeln!(out, "{line}")
             .and_then(|()| out.flush())

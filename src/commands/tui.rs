@@ -13,7 +13,7 @@ use ratatui::DefaultTerminal;
 use ratatui::crossterm::event::{self, Event as TermEvent};
 
 use super::args::{MonitorArgs, describe_source};
-use crate::app::{App, RecordingView, Request};
+use crate::app::{App, Request};
 use crate::config::Config;
 use crate::engine::EngineCommand;
 use crate::engine::command::{AssignStep, Switch};
@@ -45,7 +45,7 @@ pub fn run(args: &MonitorArgs, cfg: &Config) -> anyhow::Result<()> {
     let started = Instant::now();
     let mut app = App::new(cfg, describe_source(cfg, args.replay.as_deref()));
     app.replay = args.replay.is_some();
-    let missing = &driver.engine().pipeline().unmapped_segments();
+    let missing = driver.engine().status(0.0).setup.missing_segments;
     if !missing.is_empty() {
         let names: Vec<&str> = missing.iter().map(|s| s.name()).collect();
         log::warn!(
@@ -154,18 +154,7 @@ impl Monitor {
             let wall = r.wall_s();
             self.app.source = r.replayer.status(wall);
         }
-        let engine = self.driver.engine();
-        self.app.refresh(engine.pipeline(), now_s);
-        self.app.refresh_setup(engine, now_s);
-        if !self.app.frozen {
-            self.app.truth = engine.truth().map(|(_, a)| a);
-        }
-        self.app.recording = engine.recording().map(|(dir, st)| RecordingView {
-            dir: dir.display().to_string(),
-            elapsed_s: st.elapsed.as_secs_f64(),
-            dropped: st.dropped,
-            error: st.last_error,
-        });
+        self.app.refresh(&self.driver.engine().status(now_s));
         Ok(())
     }
 

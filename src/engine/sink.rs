@@ -2,15 +2,13 @@
 //! and the OSC sink.
 //!
 //! Owns the contract between the engine and its outputs: one frame per output instant of the
-//! [`super::sampler::Sampler`] (session time, the recording's clock), and a tick with the
-//! pipeline once per engine frame for slow-rate data such as health. Must not block: a sink that
+//! [`super::sampler::Sampler`] (session time, the recording's clock), and the engine's status
+//! once per engine frame to the sinks that want it (slow-rate data such as health). Must not block: a sink that
 //! cannot keep up drops and counts. File formats are [`crate::recording`]'s.
 
 use glam::DQuat;
 
 use crate::kinematics::ArmState;
-use crate::kinematics::Segment;
-use crate::pipeline::Pipeline;
 use crate::recording::osc::{OscFrame, OscHealth, OscSender};
 
 /// OSC health messages are sent at this period, s.
@@ -38,8 +36,14 @@ pub trait Sink: Send {
     fn rate_known(&mut self, _rate_hz: f64) {}
     /// One output frame, in time order, made while the engine's clock read `now_s`.
     fn frame(&mut self, frame: &OutputFrame, now_s: f64);
-    /// Once per engine frame (the monitor's redraw rate), with the pipeline for slow data.
-    fn tick(&mut self, _now_s: f64, _pipeline: &Pipeline) {}
+    /// Once per engine frame (the monitor's redraw rate): whether this sink wants the engine's
+    /// status now (for slow data such as health); the engine makes it once for every sink
+    /// that does.
+    fn wants_status(&mut self, _now_s: f64) -> bool {
+        false
+    }
+    /// The engine's status, when [`Sink::wants_status`] said so.
+    fn status(&mut self, _status: &super::status::Status) {}
     /// A short description for the log (`OSC → 127.0.0.1:9000`).
     fn describe(&self) -> String;
 }
@@ -78,19 +82,23 @@ impl Sink for OscSink {
         }
     }
 
-    fn tick(&mut self, now_s: f64, p: &Pipeline) {
+    fn wants_status(&mut self, now_s: f64) -> bool {
         if now_s - self.last_health_s < OSC_HEALTH_PERIOD_S {
-            return;
+            return false;
         }
         self.last_health_s = now_s;
-        for (id, segment) in p.sensors() {
-            let Some(h) = p.health().sensor(id, now_s) else {
+        true
+    }
+
+    fn status(&mut self, status: &super::status::Status) {
+        for h in status.sensors.values() {
+            let Some(segment) = h.segment else {
                 continue;
             };
             self.sender.send_health(&OscHealth {
-                segment: segment_name(segment),
-                rate_hz: h.device_rate_hz.unwrap_or(h.rate_hz),
-                age_ms: h.age_s.map_or(f64::INFINITY, |a| a * 1e3),
+                segment: segment.name().to_string(),
+                rate_hz: h.rate_hz,
+                age_ms: h.age_ms.unwrap_or(f64::INFINITY),
                 lost: h.lost,
                 invalid: h.invalid,
             });
@@ -100,10 +108,6 @@ impl Sink for OscSink {
     fn describe(&self) -> String {
         format!("OSC → {}", self.sender.target())
     }
-}
-
-fn segment_name(s: Segment) -> String {
-    s.name().to_string()
 }
 
 /// How an LSL sink stamps its samples.

@@ -123,7 +123,7 @@ fn row<'a>(s: &SensorView, app: &App, theme: &Theme, cols: Columns) -> Row<'a> {
     let mut cells = vec![
         id,
         segment,
-        cell(s.state.label().into(), state_level(s.state)),
+        cell(s.state.name().into(), state_level(s.state)),
         cell(format!("{:.0}", s.rate_hz), rate_level(s, app)),
         cell(
             s.lost.to_string(),

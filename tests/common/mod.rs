@@ -61,8 +61,7 @@ impl Harness {
 
     /// Refresh the view at [`Harness::now_s`].
     pub fn refresh(&mut self) {
-        self.app.refresh(self.sim.engine.pipeline(), self.now_s);
-        self.app.refresh_setup(&self.sim.engine, self.now_s);
+        self.app.refresh(&self.sim.engine.status(self.now_s));
         self.app.truth = Some(self.sim.truth());
     }
 

@@ -26,7 +26,7 @@ pub fn render_compact(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             let mut cells = vec![
                 id,
                 segment,
-                styled(s.state.label().into(), state_level(s.state)),
+                styled(s.state.name().into(), state_level(s.state)),
                 styled(format!("{:>3.0} Hz", s.rate_hz), rate_level(s, app)),
                 styled(s.age_ms.map_or("—".into(), age_text), age_level(s, app)),
             ];

@@ -1,0 +1,340 @@
+//! Making the [`Status`] from the engine's parts: one function per object of the status.
+//!
+//! Owns reading the engine's state into facts. Must not phrase anything for a screen (the TUI's
+//! words are `App::refresh`'s) nor do I/O.
+
+use super::{
+    AbsentStatus, AnglesStatus, AssignmentState, AssignmentStatus, CalibrationState,
+    CalibrationStatus, ElbowStatus, FaultStatus, FilterPhase, FilterStatus, GuidedStatus,
+    HeadingStatus, IdentifyStatus, IsbStatus, Keyed, LinkPhase, LinkStatus, MagFieldStatus,
+    MagStatus, PositionsStatus, RecordingStatus, SensorStatus, SetupStatus, ShoulderStatus, Status,
+};
+use crate::acquisition::LinkState;
+use crate::calibration::Phase;
+use crate::engine::Engine;
+use crate::fusion::Mode;
+use crate::kinematics::{ArmState, Segment, quat_to_wxyz};
+use crate::pipeline::Pipeline;
+
+impl Engine {
+    /// The session at `now_s` (session time): the one value every reader reads.
+    pub fn status(&self, now_s: f64) -> Status {
+        let p = self.pipeline();
+        Status {
+            t: now_s,
+            link: link_status(self.source_label(), p),
+            sensors: Keyed(sensor_statuses(p, now_s)),
+            calibration: calibration_status(self, now_s),
+            angles: p.output().map(|o| measured_angles(now_s, &o)),
+            filter: Keyed(filter_statuses(p, now_s)),
+            heading_correction: heading_status(p),
+            sim_angles: self.truth().map(|(t, v)| AnglesStatus::from_values(t, v)),
+            recording: self.recording().map(|(dir, st)| RecordingStatus {
+                dir: dir.display().to_string(),
+                written: st.written,
+                dropped: st.dropped,
+                error: st.last_error,
+                elapsed_s: st.elapsed.as_secs_f64(),
+            }),
+            setup: setup_status(self, now_s),
+            warnings: self
+                .absent_sensors(now_s)
+                .iter()
+                .map(ToString::to_string)
+                .collect(),
+        }
+    }
+}
+
+fn link_status(source: &str, p: &Pipeline) -> LinkStatus {
+    let l = p.link();
+    let s = l.map(|l| l.stats).unwrap_or_default();
+    LinkStatus {
+        source: source.to_string(),
+        state: l.map_or(LinkPhase::Connecting, |l| match l.state {
+            LinkState::Connecting => LinkPhase::Connecting,
+            LinkState::Connected { .. } => LinkPhase::Connected,
+            LinkState::Disconnected { .. } => LinkPhase::Disconnected,
+            LinkState::Stopped => LinkPhase::Stopped,
+        }),
+        reason: l.and_then(|l| match &l.state {
+            LinkState::Disconnected { reason } => Some(reason.clone()),
+            _ => None,
+        }),
+        bytes: s.bytes,
+        frames: s.frames,
+        crc_errors: s.crc_errors,
+        framing_errors: s.framing_errors,
+        parse_errors: s.parse_errors,
+        lost_frames: s.lost_frames,
+        reconnects: l.map_or(0, |l| l.reconnects),
+        protocol: l.map(|l| l.protocol),
+        paused: l.is_some_and(|l| l.paused),
+    }
+}
+
+/// Every sensor the health tracker knows (the mapped ones are always known), in id order.
+fn sensor_statuses(p: &Pipeline, now_s: f64) -> Vec<(String, SensorStatus)> {
+    let mapped: std::collections::BTreeMap<u8, Segment> = p.sensors().collect();
+    p.health()
+        .snapshot(now_s)
+        .sensors
+        .iter()
+        .map(|h| {
+            let segment = mapped.get(&h.id).copied();
+            let key = segment.map_or_else(|| format!("sensor{}", h.id), |s| s.name().to_string());
+            let status = SensorStatus {
+                id: h.id,
+                segment,
+                samples: h.samples,
+                // The device clock gives the true rate; host receive times are bursty.
+                rate_hz: h.device_rate_hz.unwrap_or(h.rate_hz),
+                lost: h.lost,
+                invalid: h.invalid,
+                age_ms: h.age_s.map(|a| a * 1e3),
+                norm_error_max: h.norm_error_max,
+                slot: p.slot(h.id).map(|s| s.label()),
+                state: h.state,
+                nominal_rate_hz: p.nominal_rate_hz(h.id),
+                norm_error: h.last_norm_error,
+                quat: segment
+                    .and_then(|s| p.raw_orientations_partial(s))
+                    .map(quat_to_wxyz),
+            };
+            (key, status)
+        })
+        .collect()
+}
+
+fn calibration_status(engine: &Engine, now_s: f64) -> CalibrationStatus {
+    let p = engine.pipeline();
+    let phase = p.guided().phase();
+    let running = matches!(phase, Phase::Countdown { .. } | Phase::Capturing { .. });
+    let current = p.calibration();
+    let state = match (running || p.mag_capture().is_some(), &current) {
+        (true, _) => CalibrationState::Running,
+        (false, Some(_)) => CalibrationState::Calibrated,
+        (false, None) => CalibrationState::None,
+    };
+    let q = current.as_ref().map(|c| &c.calibration.quality);
+    let cfg = engine.config();
+    let since = p.guided_finished_at_s().map(|t| now_s - t);
+    CalibrationStatus {
+        state,
+        side: cfg.body.side,
+        heading: cfg.calibration.heading,
+        kind: q.map(|q| q.method),
+        age_s: current.as_ref().map(|c| now_s - c.at_s),
+        quality: q.map(|q| q.summary()),
+        warning: q.and_then(|q| q.warnings.first().cloned()),
+        prompt: phase.prompt().or_else(|| {
+            p.mag_capture()
+                .map(|_| "turn each sensor slowly in all directions".to_string())
+        }),
+        solve_warnings: q.map(|q| q.warnings.clone()).unwrap_or_default(),
+        made_at_s: current.as_ref().map(|c| c.at_s),
+        guided: guided_status(&phase, p.countdown_s(), since),
+        magnetometer: p.mag_capture().map(|cap| MagStatus {
+            elapsed_s: cap.elapsed_s(now_s),
+            coverage: cap.progress().iter().map(|m| (m.id, m.coverage)).collect(),
+            target_coverage: crate::pipeline::magcal::TARGET_COVERAGE,
+        }),
+    }
+}
+
+fn guided_status(phase: &Phase, countdown_s: f64, since_s: Option<f64>) -> Option<GuidedStatus> {
+    let since_s = since_s.unwrap_or(0.0);
+    match phase {
+        Phase::Idle => None,
+        Phase::Countdown { pose, remaining_s } => Some(GuidedStatus::Countdown {
+            pose: *pose,
+            remaining_s: *remaining_s,
+            countdown_s,
+        }),
+        Phase::Capturing {
+            pose,
+            progress,
+            rejection,
+        } => Some(GuidedStatus::Capturing {
+            pose: *pose,
+            progress: *progress,
+            rejection: rejection.as_ref().map(ToString::to_string),
+        }),
+        Phase::Done(q) => Some(GuidedStatus::Done {
+            summary: q.summary(),
+            warnings: q.warnings.clone(),
+            since_s,
+        }),
+        Phase::Failed(why) => Some(GuidedStatus::Failed {
+            why: why.clone(),
+            since_s,
+        }),
+    }
+}
+
+/// The measured arm's angles, with what goes with them.
+fn measured_angles(t: f64, o: &ArmState) -> AnglesStatus {
+    let a = &o.angles;
+    let v = |p: glam::DVec3| p.to_array();
+    AnglesStatus {
+        plane_valid: Some(a.plane_valid),
+        isb: Some(IsbStatus {
+            plane: a.isb.plane_of_elevation_deg,
+            elevation: a.isb.elevation_deg,
+            rotation: a.isb.axial_rotation_deg,
+            valid: a.isb.valid,
+        }),
+        positions: Some(PositionsStatus {
+            neck: v(o.positions.neck),
+            shoulder: v(o.positions.shoulder),
+            elbow: v(o.positions.elbow),
+            wrist: v(o.positions.wrist),
+        }),
+        ..AnglesStatus::from_values(t, a.values())
+    }
+}
+
+fn filter_statuses(p: &Pipeline, now_s: f64) -> Vec<(String, FilterStatus)> {
+    p.sensors()
+        .filter_map(|(_, seg)| {
+            let (mode, status) = p.filter_status(seg)?;
+            let mut r = FilterStatus {
+                segment: seg,
+                source: mode,
+                state: board_phase(p, seg, now_s),
+                rest: None,
+                bias_dps: None,
+                mag: None,
+                drift_deg: p.heading_drift_deg(seg),
+                accel_rejected_deg: None,
+            };
+            if let Some(s) = status.filter(|_| mode != Mode::Board) {
+                r.state = match s.state {
+                    crate::fusion::FilterState::Initialising => FilterPhase::Initialising,
+                    crate::fusion::FilterState::Converged => FilterPhase::Converged,
+                };
+                r.rest = Some(s.at_rest.value);
+                r.bias_dps = Some(s.gyro_bias_radps.map(f64::to_degrees));
+                r.accel_rejected_deg = s.accel_rejected.value.then_some(s.accel_error_deg);
+                r.mag = s.heading_from_mag.then_some(MagFieldStatus {
+                    norm_ut: s.mag_norm_ut,
+                    dip_deg: s.mag_dip_deg,
+                    disturbed: s.mag_disturbed.value,
+                    acquiring: s.mag_ref_norm_ut <= 0.0,
+                });
+            }
+            Some((seg.name().to_string(), r))
+        })
+        .collect()
+}
+
+/// The board's own filter state for the sensor on `segment` (settling, ok, error code).
+fn board_phase(p: &Pipeline, segment: Segment, now_s: f64) -> FilterPhase {
+    let Some((id, _)) = p.sensors().find(|(_, s)| *s == segment) else {
+        return FilterPhase::Absent;
+    };
+    match p.health().sensor(id, now_s) {
+        None => FilterPhase::Absent,
+        Some(h) if h.samples == 0 => FilterPhase::Absent,
+        Some(h) => match h.status.as_ref().filter(|st| st.err != 0) {
+            Some(st) => FilterPhase::Error(st.err),
+            None if h.settling => FilterPhase::Settling,
+            None => FilterPhase::Ok,
+        },
+    }
+}
+
+fn heading_status(p: &Pipeline) -> HeadingStatus {
+    let st = p.heading_correction_status();
+    let on = st.mode == crate::heading::HeadingCorrection::Elbow;
+    HeadingStatus {
+        mode: st.mode,
+        elbow: st.elbow.map(|e| ElbowStatus {
+            applied: on && e.active,
+            offset_deg: e.offset_deg,
+            sigma_deg: e.sigma_deg,
+            drift_deg_per_min: e.drift_rate_deg_per_min,
+            needs_motion: e.needs_motion,
+            last_update_age_s: e.last_update_age_s,
+            active: e.active,
+        }),
+        shoulder: st.shoulder.map(|s| ShoulderStatus {
+            expected_deg: s.expected_deg,
+            since_reset_s: s.since_reset_s,
+            reset_due: s.reset_due,
+            elevation_affected: false,
+        }),
+    }
+}
+
+fn setup_status(engine: &Engine, now_s: f64) -> SetupStatus {
+    let p = engine.pipeline();
+    let segment_of = |id: u8| p.sensors().find(|(i, _)| *i == id).map(|(_, s)| s);
+    let identify = engine.identify_active().then(|| {
+        let named = engine.identified();
+        IdentifyStatus {
+            sensor: named.map(|n| n.id),
+            segment: named.and_then(|n| segment_of(n.id)),
+            slot: named.and_then(|n| p.slot(n.id)).map(|s| s.label()),
+            rate_dps: named.map(|n| n.rate_dps),
+            moving: named.is_some_and(|n| n.moving),
+        }
+    });
+    let fault = p.setup_fault_at_s().and_then(|at| {
+        let q = &p.calibration()?.calibration.quality;
+        Some(FaultStatus {
+            message: q.suspected.first()?.message(),
+            age_s: now_s - at,
+        })
+    });
+    SetupStatus {
+        subject: engine.subject().map(|s| s.name.clone()),
+        calibration_restored: engine.calibration_restored(),
+        identify,
+        assignment: assignment_status(engine.assignment()),
+        fault,
+        absent: engine
+            .absent_sensors(now_s)
+            .iter()
+            .map(|a| AbsentStatus {
+                id: a.id,
+                segment: a.segment,
+                sentence: a.to_string(),
+            })
+            .collect(),
+        missing_segments: p.unmapped_segments(),
+    }
+}
+
+fn assignment_status(phase: crate::setup::AssignmentPhase) -> AssignmentStatus {
+    use crate::setup::AssignmentPhase as A;
+    match phase {
+        A::Idle => AssignmentStatus::default(),
+        A::Step {
+            step,
+            segment,
+            measuring,
+            progress,
+            rates,
+        } => AssignmentStatus {
+            state: AssignmentState::Running,
+            step: Some(segment),
+            message: Some(crate::setup::assign::instruction(segment).to_string()),
+            step_index: Some(step),
+            measuring,
+            progress,
+            rates,
+            ..AssignmentStatus::default()
+        },
+        A::Proposed { proposal, .. } => AssignmentStatus {
+            state: AssignmentState::Proposed,
+            proposal: Some(proposal.map().iter().map(|(id, s)| (*s, *id)).collect()),
+            ..AssignmentStatus::default()
+        },
+        A::Failed(why) => AssignmentStatus {
+            state: AssignmentState::Failed,
+            message: Some(why),
+            ..AssignmentStatus::default()
+        },
+    }
+}
