@@ -126,9 +126,10 @@ struct Consumer {
 impl Consumer {
     /// Samples the engine has taken so far.
     fn seen(&self) -> u64 {
-        let p = self.session.engine.pipeline();
         let now = self.session.now_s();
-        p.health()
+        self.session
+            .engine
+            .health()
             .snapshot(now)
             .sensors
             .iter()
@@ -169,10 +170,10 @@ impl Consumer {
         let req = EngineCommand::Calibrate(CalibrationRequest::Guided);
         self.session.command(req);
         let give_up = Instant::now() + Duration::from_secs_f64(CALIBRATION_TIMEOUT_S);
-        while self.session.engine.pipeline().calibration().is_none() && Instant::now() < give_up {
+        while self.session.engine.calibration().is_none() && Instant::now() < give_up {
             self.run_events(Instant::now() + Duration::from_millis(50), false);
         }
-        self.session.engine.pipeline().calibration().is_some()
+        self.session.engine.calibration().is_some()
     }
 }
 

@@ -12,12 +12,15 @@
 //! acquisition thread and a reply for the operator; the only I/O is through the sinks and the
 //! recorder's writer thread. Must not touch a terminal, a port or stdin: front-ends do.
 
+pub mod calibration;
 pub mod command;
 pub mod driver;
+mod eventlog;
 pub mod export;
 pub mod harness;
 pub mod heading;
 pub mod live;
+pub mod magcal;
 pub mod offline;
 mod recorder;
 pub mod replay;
@@ -32,14 +35,18 @@ pub use command::EngineCommand;
 pub use sampler::{Sampler, Sampling};
 pub use sink::{LslSink, LslStamp, OscSink, OutputFrame, Sink};
 
-use crate::acquisition::{Command, Event, LinkState};
+use crate::acquisition::health::{HealthSettings, HealthTracker};
+use crate::acquisition::{Command, Event, LinkSnapshot, LinkState, TimedSample};
 use crate::calibration::{Calibration, Cue};
 use crate::config::Config;
 use crate::fusion::magcal::MagCalibration;
 use crate::kinematics::Segment;
 use crate::pipeline::{CalibrationRequest, Pipeline};
-use crate::recording::session::{CalibrationOrigin, PoseTime, SessionEvent};
+use crate::protocol::{DeviceInfo, Message, SampleFlags};
+use crate::recording::session::{CalibrationOrigin, SessionEvent};
 use crate::sim::SimProbe;
+use calibration::{ActiveCalibration, CalibrationChange, Calibrations, SensorMap};
+use magcal::{MagCapture, MagResults};
 use recorder::Recordings;
 
 /// Longest time a sensor's last orientation may be held into an output frame, s: beyond it
@@ -56,8 +63,9 @@ const RATE_ESTIMATE_SAMPLES: usize = 50;
 pub struct Effects {
     /// Commands for the acquisition thread, in order.
     pub commands: Vec<Command>,
-    /// The answer to an operator command: `Ok` a confirmation, `Err` why it was refused.
-    pub reply: Option<Result<String, String>>,
+    /// The answer to an operator command: `Ok` a confirmation, `Err` why it was refused or
+    /// failed.
+    pub reply: Option<Result<String, EngineError>>,
     /// Magnetometer calibrations that just finished (the front-end saves them).
     pub mag_calibrations: Option<std::collections::BTreeMap<u8, MagCalibration>>,
     /// The subject profile changed (a calibration, a confirmed assignment, `subject save`):
@@ -68,10 +76,26 @@ pub struct Effects {
 impl Effects {
     fn reply(r: Result<String, String>) -> Effects {
         Effects {
-            reply: Some(r),
+            reply: Some(r.map_err(EngineError::Refused)),
             ..Effects::default()
         }
     }
+}
+
+/// Why an operator command did not do what it asked, or what went wrong doing it.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// The command cannot be done now; the sentence says why and what to do instead.
+    #[error("{0}")]
+    Refused(String),
+    /// A recording stopped without everything written (a full disk, a removed directory).
+    #[error("{}: recording incomplete: {cause}", dir.display())]
+    RecordingIncomplete {
+        /// The session directory.
+        dir: PathBuf,
+        /// The last write error.
+        cause: String,
+    },
 }
 
 /// How the engine was set up by its front-end.
@@ -116,6 +140,17 @@ pub struct Engine {
     cfg: Config,
     opts: EngineOptions,
     pipeline: Pipeline,
+    /// The calibration in force and its lifecycle.
+    calibrations: Calibrations,
+    /// Every change of the calibration in force so far (a subject's restored one is known by
+    /// the change that brought it).
+    calibration_changes: u64,
+    health: HealthTracker,
+    events_log: eventlog::EventLog,
+    link: Option<LinkSnapshot>,
+    device: Option<DeviceInfo>,
+    /// The magnetometer capture in progress.
+    mag_capture: Option<MagCapture>,
     sampler: Option<Sampler>,
     rate_samples: Vec<(u8, f64)>,
     sinks: Vec<Box<dyn Sink>>,
@@ -125,8 +160,6 @@ pub struct Engine {
     follow: Option<Follow>,
     /// The operator calibrated during a replay: recorded calibrations no longer apply.
     user_calibrated: bool,
-    /// Calibration generation last recorded / announced.
-    seen_generation: u64,
     cue: Option<Cue>,
     probe: Option<SimProbe>,
     last_link: Option<LinkState>,
@@ -136,15 +169,13 @@ pub struct Engine {
     first_connected_s: Option<f64>,
     last_sample_s: Option<f64>,
     /// The last magnetometer capture's results, until taken.
-    mag_results: Option<crate::pipeline::MagResults>,
+    mag_results: Option<MagResults>,
     /// The clock of the event being taken (what a frame made now was made at), s.
     event_now_s: f64,
     /// Frames before this session time are not made (a replay fast-forwarding to a seek).
     mute_before_s: f64,
     /// Angular rates, identify mode, the guided assignment, the subject profile.
     setup: setup::SetupState,
-    /// The next change of the calibration in force was an adoption (a subject's profile).
-    adopted_pending: bool,
 }
 
 impl std::fmt::Debug for Engine {
@@ -159,11 +190,23 @@ impl std::fmt::Debug for Engine {
 impl Engine {
     /// An engine for `cfg`'s sensors, body and calibration settings.
     pub fn new(cfg: &Config, opts: EngineOptions) -> Engine {
+        let pipeline = Pipeline::new(cfg);
+        let mut health = HealthTracker::new(HealthSettings::DEFAULT);
+        for (id, _) in pipeline.sensors() {
+            health.expect(id);
+        }
         Engine {
             cfg: cfg.clone(),
             sampler: opts.sampling.map(Sampler::new),
             opts,
-            pipeline: Pipeline::new(cfg),
+            pipeline,
+            calibrations: Calibrations::new(cfg),
+            calibration_changes: 0,
+            health,
+            events_log: eventlog::EventLog::default(),
+            link: None,
+            device: None,
+            mag_capture: None,
             rate_samples: Vec::new(),
             sinks: Vec::new(),
             frames: Vec::new(),
@@ -171,7 +214,6 @@ impl Engine {
             recordings: Recordings::default(),
             follow: None,
             user_calibrated: false,
-            seen_generation: 0,
             cue: None,
             probe: None,
             last_link: None,
@@ -182,13 +224,136 @@ impl Engine {
             event_now_s: 0.0,
             mag_results: None,
             setup: setup::SetupState::default(),
-            adopted_pending: false,
         }
     }
 
     /// Results of the magnetometer capture that finished last (once).
-    pub fn take_mag_results(&mut self) -> Option<crate::pipeline::MagResults> {
+    pub fn take_mag_results(&mut self) -> Option<MagResults> {
         self.mag_results.take()
+    }
+
+    /// The calibration in force, with when it was made.
+    pub fn calibration(&self) -> Option<ActiveCalibration<'_>> {
+        self.calibrations.current()
+    }
+
+    /// How many times the calibration in force has changed (a solve, an undo, an adoption).
+    pub fn calibration_changes(&self) -> u64 {
+        self.calibration_changes
+    }
+
+    /// The calibration lifecycle (guided phase, set-up checks).
+    pub fn calibrations(&self) -> &Calibrations {
+        &self.calibrations
+    }
+
+    /// Health accounting of the link and every sensor.
+    pub fn health(&self) -> &HealthTracker {
+        &self.health
+    }
+
+    /// The latest link report.
+    pub fn link(&self) -> Option<&LinkSnapshot> {
+        self.link.as_ref()
+    }
+
+    /// The device's HELLO, if one arrived.
+    pub fn device(&self) -> Option<&DeviceInfo> {
+        self.device.as_ref()
+    }
+
+    /// Where sensor `id` is wired, from the device's HELLO (armcap firmware).
+    pub fn slot(&self, id: u8) -> Option<crate::protocol::BusSlot> {
+        self.device
+            .as_ref()?
+            .sensors
+            .iter()
+            .find(|s| s.id == id)?
+            .slot
+    }
+
+    /// Nominal rate of sensor `id` from the device's HELLO, Hz (0 if unknown).
+    pub fn nominal_rate_hz(&self, id: u8) -> f64 {
+        self.device
+            .as_ref()
+            .and_then(|d| d.sensors.iter().find(|s| s.id == id))
+            .map_or(0.0, |s| f64::from(s.rate_hz))
+    }
+
+    /// The magnetometer capture in progress.
+    pub fn mag_capture(&self) -> Option<&MagCapture> {
+        self.mag_capture.as_ref()
+    }
+
+    /// What the engine asks of the subject now (the assignment's or the calibration's cue).
+    pub fn cue(&self) -> Option<Cue> {
+        self.setup.cue().or(self.calibration_cue())
+    }
+
+    /// What the guided calibrations and the magnetometer capture ask of the subject now.
+    fn calibration_cue(&self) -> Option<Cue> {
+        if self.mag_capture.is_some() {
+            return Some(Cue::Rotate);
+        }
+        match self.calibrations.phase() {
+            crate::calibration::Phase::Countdown { pose, .. }
+            | crate::calibration::Phase::Capturing { pose, .. } => Some(match pose {
+                crate::calibration::Pose::TPose => Cue::TPose,
+                crate::calibration::Pose::NPose => Cue::NPose,
+            }),
+            _ => None,
+        }
+    }
+
+    /// The sensor map in force, sorted.
+    fn sensor_map(&self) -> SensorMap {
+        let mut map: SensorMap = self.pipeline.sensors().collect();
+        map.sort_unstable();
+        map
+    }
+
+    /// Make `calibration` current (`None`: uncalibrated) as made at `made_at_s`, e.g. a
+    /// recorded one during an export (undo restores the previous).
+    pub fn adopt_calibration(&mut self, calibration: Option<Calibration>, made_at_s: f64) {
+        let map = self.sensor_map();
+        let change = self.calibrations.adopt(calibration, made_at_s, &map);
+        self.put_in_force(&change, made_at_s);
+    }
+
+    /// Hand the chain the calibration in force after `change`, at `sync_s`.
+    fn put_in_force(&mut self, _change: &CalibrationChange, sync_s: f64) {
+        self.calibration_changes += 1;
+        let current = self.calibrations.current().map(|c| c.calibration.clone());
+        self.pipeline.set_calibration(current.as_ref(), sync_s);
+    }
+
+    /// A change of the calibration in force at `now_s`: the chain takes it, a recording
+    /// records it, the subject profile keeps it.
+    fn calibration_changed(&mut self, change: CalibrationChange, now_s: f64, fx: &mut Effects) {
+        let sync_s = match change.origin {
+            CalibrationOrigin::Adopted => change.made_at_s,
+            _ => now_s,
+        };
+        self.put_in_force(&change, sync_s);
+        let calibration = self.current_calibration();
+        if let Some(r) = self.recordings.active() {
+            // A restored calibration was made before the session: it is in force from now.
+            let t = match change.origin {
+                CalibrationOrigin::Adopted => {
+                    self.last_sample_s.unwrap_or(0.0).max(change.made_at_s)
+                }
+                _ => now_s,
+            };
+            r.event(
+                t,
+                SessionEvent::Calibrated {
+                    origin: change.origin,
+                    poses: change.poses.clone(),
+                    calibration: calibration.map(Box::new),
+                },
+            );
+        }
+        self.subject_calibration_changed(change.origin, fx);
     }
 
     /// Make no output frames before session time `t_s` (a replay seeking to `t_s` feeds the
@@ -286,17 +451,41 @@ impl Engine {
             Event::Sample(ts) => {
                 self.before_sample(ts.host_time_s);
                 self.setup.on_sample(ts.host_time_s, &ts.sample);
-                self.pipeline.on_event(ev, now_s);
+                self.health.on_event(ev, now_s);
+                self.sample(ts);
                 self.after_sample(ts.sample.sensor_id, ts.host_time_s);
                 return fx;
             }
             Event::CaptureStarted { t_s } => self.capture_started(*t_s),
             Event::CaptureStopped => fx.reply = self.finish_recording(),
             Event::Link(state) => self.link_changed(state, now_s),
-            Event::Device(_) | Event::Stats(_) => {}
+            Event::Stats(s) => self.link = Some(s.clone()),
+            Event::Device(Message::Hello(info)) => self.device = Some(info.clone()),
+            Event::Device(_) => {}
         }
-        self.pipeline.on_event(ev, now_s);
+        self.health.on_event(ev, now_s);
+        self.events_log.on_event(ev, now_s);
         fx
+    }
+
+    /// One sample through the chain; its orientation feeds the captures and the set-up checks.
+    fn sample(&mut self, ts: &TimedSample) {
+        if let (Some(cap), Some(m)) = (self.mag_capture.as_mut(), ts.sample.mag_ut)
+            && !ts.sample.flags.has(SampleFlags::MAG_STALE)
+            && self
+                .pipeline
+                .sensors()
+                .any(|(id, _)| id == ts.sample.sensor_id)
+        {
+            cap.push(ts.sample.sensor_id, m);
+        }
+        if let Some((segment, q)) = self.pipeline.on_sample(ts) {
+            self.calibrations.push(ts.host_time_s, segment, q);
+            if segment != Segment::Torso {
+                self.calibrations
+                    .check_arm_motion(ts.host_time_s, &self.pipeline);
+            }
+        }
     }
 
     /// Emit the output frames that are complete before a sample at `t_s` is applied.
@@ -324,7 +513,7 @@ impl Engine {
         let nominal = self
             .pipeline
             .sensors()
-            .map(|(id, _)| self.pipeline.nominal_rate_hz(id))
+            .map(|(id, _)| self.nominal_rate_hz(id))
             .fold(0.0_f64, f64::max);
         let rate = if nominal > 0.0 {
             Some(nominal.clamp(sampler::MIN_RATE_HZ, sampler::MAX_RATE_HZ))
@@ -391,8 +580,8 @@ impl Engine {
         if f.adopted != Some(index) {
             f.adopted = Some(index);
             let cal = f.timeline.at(t_s).cloned();
-            self.pipeline.adopt_calibration(cal, t_s);
-            self.seen_generation = self.pipeline.calibration_generation();
+            // Following the recording: the chain takes it, nothing is recorded or saved.
+            self.adopt_calibration(cal, t_s);
         }
     }
 
@@ -412,6 +601,11 @@ impl Engine {
     /// the session's start again, or from the position on).
     pub fn restart_stream(&mut self) {
         self.pipeline.restart_stream();
+        self.health = HealthTracker::new(HealthSettings::DEFAULT);
+        for (id, _) in self.pipeline.sensors() {
+            self.health.expect(id);
+        }
+        self.link = None;
         if let Some(s) = self.sampler.as_mut() {
             s.reset();
         }
@@ -461,7 +655,7 @@ impl Engine {
                 names.join(", ")
             )));
         }
-        if req == CalibrationRequest::HeadingReset && self.pipeline.calibration().is_none() {
+        if req == CalibrationRequest::HeadingReset && self.calibrations.current().is_none() {
             return Effects::reply(Err("heading reset needs a calibration first".into()));
         }
         if req == CalibrationRequest::Cancel
@@ -474,24 +668,79 @@ impl Engine {
                 "the sensor assignment is running: let it finish or cancel it (Esc)".into(),
             ));
         }
-        self.pipeline.request(req, now_s);
+        match req {
+            CalibrationRequest::Magnetometer => self.start_mag_capture(now_s),
+            CalibrationRequest::Cancel if self.mag_capture.take().is_some() => {
+                log::info!("magnetometer calibration cancelled");
+            }
+            CalibrationRequest::Undo => {
+                let map = self.sensor_map();
+                if let Err(why) = self.calibrations.can_undo(&map) {
+                    log::info!("calibration: {why}");
+                    return Effects::reply(Err(why));
+                }
+                let mut fx = Effects::default();
+                if let Some(change) = self.calibrations.request(req, now_s, &map) {
+                    self.calibration_changed(change, now_s, &mut fx);
+                }
+                fx.reply = Some(Ok(request_name(req).into()));
+                return fx;
+            }
+            _ => {
+                let map = self.sensor_map();
+                self.calibrations.request(req, now_s, &map);
+            }
+        }
         Effects::reply(Ok(request_name(req).into()))
+    }
+
+    fn start_mag_capture(&mut self, now_s: f64) {
+        let map = self.sensor_map();
+        self.calibrations
+            .request(CalibrationRequest::Cancel, now_s, &map);
+        let ids: Vec<u8> = self.pipeline.sensors().map(|(id, _)| id).collect();
+        self.mag_capture = Some(MagCapture::new(now_s, ids));
+        log::info!("magnetometer calibration: turn each sensor slowly in all directions");
+    }
+
+    /// Advance the magnetometer capture; when it ends, the chain takes its calibrations.
+    fn tick_mag_capture(&mut self, now_s: f64, fx: &mut Effects) {
+        let Some(cap) = self.mag_capture.as_mut() else {
+            return;
+        };
+        if !cap.tick(now_s) {
+            return;
+        }
+        let results = cap.finish();
+        self.mag_capture = None;
+        for (id, r) in &results {
+            match r {
+                Ok(c) => {
+                    log::info!(
+                        "magnetometer {id}: |B| {:.1} µT, residual {:.2} µT",
+                        c.field_ut,
+                        c.residual_ut
+                    );
+                    self.pipeline.set_mag_calibration(*id, *c);
+                }
+                Err(e) => log::warn!("magnetometer {id}: not calibrated: {e}"),
+            }
+        }
+        let ok = results.iter().any(|(_, r)| r.is_ok());
+        fx.mag_calibrations = ok.then(|| self.pipeline.mag_calibrations());
+        self.mag_results = Some(results);
     }
 
     /// Advance time-driven state once per front-end frame at `now_s`.
     pub fn on_frame(&mut self, now_s: f64) -> Effects {
         let mut fx = Effects::default();
-        self.pipeline.tick(now_s);
+        self.tick_mag_capture(now_s, &mut fx);
+        let map = self.sensor_map();
+        if let Some(change) = self.calibrations.tick(now_s, &map) {
+            self.calibration_changed(change, now_s, &mut fx);
+        }
         self.tick_setup(now_s);
-        if let Some(results) = self.pipeline.take_mag_results() {
-            let ok = results.iter().any(|(_, r)| r.is_ok());
-            fx.mag_calibrations = ok.then(|| self.pipeline.mag_calibrations());
-            self.mag_results = Some(results);
-        }
-        if let Some(origin) = self.record_calibration_changes() {
-            self.subject_calibration_changed(origin, &mut fx);
-        }
-        let cue = self.setup.cue().or(self.pipeline.cue());
+        let cue = self.setup.cue().or(self.calibration_cue());
         if cue != self.cue {
             self.cue = cue;
             let mut bytes = Vec::new();
@@ -513,50 +762,8 @@ impl Engine {
         fx
     }
 
-    /// Write a `calibrated` event whenever the calibration in force changed; returns how it
-    /// came about, if it did.
-    fn record_calibration_changes(&mut self) -> Option<CalibrationOrigin> {
-        let records = self.pipeline.take_calibration_records();
-        let generation = self.pipeline.calibration_generation();
-        if generation == self.seen_generation {
-            return None;
-        }
-        self.seen_generation = generation;
-        let adopted = std::mem::take(&mut self.adopted_pending);
-        let (origin, poses) = match records.last() {
-            Some(r) => (
-                CalibrationOrigin::Solved,
-                r.captures
-                    .iter()
-                    .map(|(pose, t)| PoseTime { pose: *pose, t: *t })
-                    .collect(),
-            ),
-            None if adopted => (CalibrationOrigin::Adopted, Vec::new()),
-            None => (CalibrationOrigin::Undo, Vec::new()),
-        };
-        let at = self.pipeline.calibration().map_or(0.0, |c| c.at_s);
-        let calibration = self.current_calibration();
-        if let Some(r) = self.recordings.active() {
-            // A restored calibration was made before the session: it is in force from now.
-            let t = if origin == CalibrationOrigin::Adopted {
-                self.last_sample_s.unwrap_or(0.0).max(at)
-            } else {
-                at
-            };
-            r.event(
-                t,
-                SessionEvent::Calibrated {
-                    origin,
-                    poses,
-                    calibration: calibration.map(Box::new),
-                },
-            );
-        }
-        Some(origin)
-    }
-
     fn current_calibration(&self) -> Option<Calibration> {
-        self.pipeline.calibration().map(|c| c.calibration.clone())
+        self.calibrations.current().map(|c| c.calibration.clone())
     }
 
     fn link_changed(&mut self, state: &LinkState, now_s: f64) {
@@ -594,14 +801,21 @@ impl Engine {
         else {
             return Vec::new();
         };
-        let p = &self.pipeline;
-        p.sensors()
-            .filter(|(id, _)| p.health().sensor(*id, now_s).is_none_or(|h| h.samples == 0))
+        self.pipeline
+            .sensors()
+            .filter(|(id, _)| {
+                self.health
+                    .sensor(*id, now_s)
+                    .is_none_or(|h| h.samples == 0)
+            })
             .map(|(id, segment)| AbsentSensor {
                 id,
                 segment,
                 for_s: now_s - since,
-                listed: p.device().map(|d| d.sensors.iter().any(|s| s.id == id)),
+                listed: self
+                    .device
+                    .as_ref()
+                    .map(|d| d.sensors.iter().any(|s| s.id == id)),
             })
             .collect()
     }

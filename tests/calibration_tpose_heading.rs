@@ -23,10 +23,10 @@ const CALIBRATION_TIMEOUT_S: f64 = 60.0;
 fn errors(cfg: &Config, req: CalibrationRequest) -> ([f64; 5], [f64; 5]) {
     let mut h = Harness::new(cfg);
     h.run_until(1.0);
-    let before = h.pipeline().calibration_generation();
+    let before = h.engine().calibration_changes();
     h.request(req);
     let deadline = h.now_s + CALIBRATION_TIMEOUT_S;
-    while h.pipeline().calibration_generation() == before {
+    while h.engine().calibration_changes() == before {
         assert!(h.now_s < deadline, "{req:?} never finished");
         let t = h.now_s + SAMPLE_S;
         h.run_until(t);

@@ -64,8 +64,9 @@ fn finish(h: &mut Harness, request: CalibrationRequest) {
     h.request(request);
     let start = h.now_s;
     while h
-        .pipeline()
-        .guided_finished_at_s()
+        .engine()
+        .calibrations()
+        .finished_at_s()
         .is_none_or(|f| f < start)
     {
         h.run_until(h.now_s + 0.1);
@@ -144,7 +145,7 @@ fn a_heading_reset_and_its_undo_rebase_the_correction() {
         .elbow
         .expect("status");
     let headings = h
-        .pipeline()
+        .engine()
         .calibration()
         .expect("cal")
         .calibration
@@ -158,7 +159,7 @@ fn a_heading_reset_and_its_undo_rebase_the_correction() {
         .elbow
         .expect("status");
     let new = h
-        .pipeline()
+        .engine()
         .calibration()
         .expect("cal")
         .calibration

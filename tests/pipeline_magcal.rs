@@ -20,13 +20,10 @@ fn m_key_capture_calibrates_every_distorted_magnetometer() {
     h.run_until(1.0);
     h.request(CalibrationRequest::Magnetometer);
     let start = h.now_s;
-    while h.pipeline().mag_capture().is_some() && h.now_s < start + 95.0 {
+    while h.engine().mag_capture().is_some() && h.now_s < start + 95.0 {
         h.run_until(h.now_s + 0.5);
     }
-    assert!(
-        h.pipeline().mag_capture().is_none(),
-        "capture did not finish"
-    );
+    assert!(h.engine().mag_capture().is_none(), "capture did not finish");
     let results = h.engine().take_mag_results().expect("results");
     assert_eq!(results.len(), 3);
     let field = EARTH_FIELD_UT.length();
@@ -45,7 +42,7 @@ fn m_key_capture_calibrates_every_distorted_magnetometer() {
         );
     }
     assert_eq!(h.pipeline().mag_calibrations().len(), 3);
-    assert!(h.pipeline().cue().is_none(), "the subject is released");
+    assert!(h.engine().cue().is_none(), "the subject is released");
 }
 
 #[test]
@@ -63,7 +60,7 @@ fn esc_cancels_a_magnetometer_capture() {
     );
     h.request(CalibrationRequest::Cancel);
     h.run_until(2.5);
-    assert!(h.pipeline().mag_capture().is_none());
+    assert!(h.engine().mag_capture().is_none());
     assert!(h.app.calibration.guided.is_none());
     assert!(h.pipeline().mag_calibrations().is_empty());
 }

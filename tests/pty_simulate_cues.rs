@@ -46,7 +46,7 @@ fn guided_calibration_completes_through_a_pty_simulator() {
     let deadline = Instant::now() + DEADLINE;
     let mut first_data_s = None;
     let mut requested = false;
-    while live.engine.pipeline().calibration().is_none() && Instant::now() < deadline {
+    while live.engine.calibration().is_none() && Instant::now() < deadline {
         live.pump(Instant::now() + PUMP).expect("acquisition alive");
         let now = live.now_s();
         if live.engine.pipeline().raw_orientations().is_some() {
@@ -57,11 +57,7 @@ fn guided_calibration_completes_through_a_pty_simulator() {
             requested = true;
         }
     }
-    let calibrated = live
-        .engine
-        .pipeline()
-        .calibration()
-        .map(|c| c.calibration.clone());
+    let calibrated = live.engine.calibration().map(|c| c.calibration.clone());
     let (clean, _) = live.shutdown(Duration::from_millis(200));
     let _ = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])

@@ -49,11 +49,10 @@ fn replay(s: &Session) -> (Replayer, Engine) {
 /// Counters that must never move on a clean recording: per-sensor `lost` and the link's lost
 /// frames, and the per-sensor sample counts.
 fn counters(e: &Engine, now_s: f64) -> (u64, u64, Vec<u64>) {
-    let p = e.pipeline();
-    let snap = p.health().snapshot(now_s);
+    let snap = e.health().snapshot(now_s);
     let lost = snap.sensors.iter().map(|s| s.lost).sum();
     let samples = snap.sensors.iter().map(|s| s.samples).collect();
-    let lost_frames = p.link().map_or(0, |l| l.stats.lost_frames);
+    let lost_frames = e.link().map_or(0, |l| l.stats.lost_frames);
     (lost, lost_frames, samples)
 }
 

@@ -217,9 +217,9 @@ fn a_confirmed_assignment_is_applied_saved_and_calibrates_true() {
     );
     // Calibrate on the new map: the angles follow the truth and nothing is suspected.
     let done = h.calibrate();
-    assert!(h.pipeline().calibration().is_some());
+    assert!(h.engine().calibration().is_some());
     h.run_until(done + 30.0);
-    let q = &h.pipeline().calibration().expect("c").calibration.quality;
+    let q = &h.engine().calibration().expect("c").calibration.quality;
     assert!(q.suspected.is_empty(), "{:?}", q.warnings);
     assert!(
         worst_angle_error(&h) < ANGLE_TOLERANCE_DEG,
@@ -254,4 +254,80 @@ fn an_unclear_assignment_fails_and_can_be_dismissed() {
         AssignmentPhase::Idle,
         "Esc closes it"
     );
+}
+
+#[test]
+fn undo_after_a_confirmed_assignment_never_brings_back_a_calibration_of_the_old_map() {
+    // The arm boards' wires swapped (0, 2, 1) but configured 0, 1, 2: the calibration solves
+    // (wrongly mapped), then the assignment learns the real map.
+    let ids = [0, 2, 1];
+    let mut h = Harness::new(&shuffled(ids));
+    h.run_until(1.0);
+    let done = h.calibrate();
+    assert!(
+        h.engine().calibration().is_some(),
+        "calibrated on the old map"
+    );
+    h.run_until(done + 13.0);
+    assert!(matches!(assign(&mut h), AssignmentPhase::Proposed { .. }));
+    let fx = h.sim.command(EngineCommand::Assign(AssignStep::Confirm));
+    let reply = fx.reply.expect("reply").expect("confirmed");
+    assert!(reply.contains("calibrate again"), "{reply}");
+    assert!(
+        h.engine().calibration().is_none(),
+        "the old map's calibration is dropped"
+    );
+    // u must not restore it (it was solved for the other map): refused, still uncalibrated.
+    let fx = h.sim.command(EngineCommand::Calibrate(
+        armcap::pipeline::CalibrationRequest::Undo,
+    ));
+    let why = fx.reply.expect("reply").expect_err("refused").to_string();
+    assert!(why.contains("another sensor map"), "{why}");
+    assert!(h.engine().calibration().is_none());
+    h.run_until(h.now_s + 1.0);
+    assert!(
+        h.app.angles.is_none(),
+        "no angles from the old map's calibration"
+    );
+    // Calibrate on the new map: the angles follow the truth; an undo goes back to the
+    // uncalibrated state of this map, and no further (never to the old map's solve).
+    let done = h.calibrate();
+    h.run_until(done + 10.0);
+    assert!(worst_angle_error(&h) < ANGLE_TOLERANCE_DEG);
+    let undo = EngineCommand::Calibrate(armcap::pipeline::CalibrationRequest::Undo);
+    let fx = h.sim.command(undo.clone());
+    assert!(matches!(fx.reply, Some(Ok(_))), "{:?}", fx.reply);
+    assert!(h.engine().calibration().is_none(), "back to uncalibrated");
+    let fx = h.sim.command(undo);
+    let why = fx.reply.expect("reply").expect_err("refused").to_string();
+    assert!(why.contains("another sensor map"), "{why}");
+    assert!(h.engine().calibration().is_none());
+}
+
+#[test]
+fn confirming_an_assignment_that_changes_nothing_keeps_the_calibration() {
+    let mut h = Harness::new(&Config::default());
+    h.run_until(1.0);
+    let done = h.calibrate();
+    // Past the result overlay (it covers the set-up overlay while it is shown).
+    h.run_until(done + 13.0);
+    let before = h
+        .engine()
+        .calibration()
+        .expect("calibrated")
+        .calibration
+        .clone();
+    assert!(matches!(assign(&mut h), AssignmentPhase::Proposed { .. }));
+    let fx = h.sim.command(EngineCommand::Assign(AssignStep::Confirm));
+    let reply = fx.reply.expect("reply").expect("confirmed");
+    assert!(reply.contains("calibration is kept"), "{reply}");
+    let after = h
+        .engine()
+        .calibration()
+        .expect("still calibrated")
+        .calibration
+        .clone();
+    assert_eq!(after, before);
+    h.run_until(h.now_s + 5.0);
+    assert!(worst_angle_error(&h) < ANGLE_TOLERANCE_DEG);
 }

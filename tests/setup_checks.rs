@@ -98,10 +98,10 @@ fn run(setup: &Setup) -> Outcome {
         armcap::pipeline::CalibrationRequest::Guided,
     ));
     let start = h.now_s;
-    let generation = h.engine.pipeline().calibration_generation();
-    while h.engine.pipeline().calibration_generation() == generation {
+    let generation = h.engine.calibration_changes();
+    while h.engine.calibration_changes() == generation {
         h.step(STEP_S);
-        if let Phase::Failed(why) = h.engine.pipeline().guided().phase() {
+        if let Phase::Failed(why) = h.engine.calibrations().phase() {
             return Outcome {
                 failed: Some(why),
                 suspected: Vec::new(),
@@ -119,14 +119,14 @@ fn run(setup: &Setup) -> Outcome {
     }
     let done = h.now_s;
     let decided = |h: &SimHarness| {
-        let p = h.engine.pipeline();
-        p.swap_verdict().is_some() && p.side_verdict().is_some()
+        let c = h.engine.calibrations();
+        c.swap_verdict().is_some() && c.side_verdict().is_some()
     };
     while !decided(&h) && h.now_s < done + VERDICT_WITHIN_S {
         h.step(STEP_S);
     }
-    let p = h.engine.pipeline();
-    let q = &p.calibration().expect("calibrated").calibration.quality;
+    let p = h.engine.calibrations();
+    let q = &p.current().expect("calibrated").calibration.quality;
     let report = h.engine.status(h.now_s);
     Outcome {
         failed: None,
@@ -171,7 +171,7 @@ fn the_screen_says_check_the_sensors_when_the_motion_finds_a_swap() {
     h.run_until(1.0);
     let done = h.calibrate();
     assert!(h.app.setup.overlay.is_none(), "nothing found yet");
-    while h.pipeline().swap_verdict().is_none() && h.now_s < done + VERDICT_WITHIN_S {
+    while h.engine().calibrations().swap_verdict().is_none() && h.now_s < done + VERDICT_WITHIN_S {
         h.run_until(h.now_s + 0.1);
     }
     let o = h.app.setup.overlay.clone().expect("the finding is shown");
@@ -183,7 +183,7 @@ fn the_screen_says_check_the_sensors_when_the_motion_finds_a_swap() {
         "for a while, then the figure again"
     );
     assert!(
-        h.pipeline()
+        h.engine()
             .calibration()
             .expect("c")
             .calibration

@@ -1,5 +1,5 @@
 //! Soak: a simulated stream at full speed through decode → fusion → calibration → kinematics
-//! (`armcap::pipeline::Pipeline`) → recording (`armcap::recording::session::SessionWriter`),
+//! (the session engine, `armcap::engine::Engine`) → recording (`armcap::recording::session::SessionWriter`),
 //! checking that nothing is lost, no counter drifts and memory does not grow.
 //!
 //! - `soak_short` (default test set): [`SHORT_S`] simulated seconds, ~2 s in debug.
@@ -9,7 +9,7 @@
 //!
 //! Torso uses the board quaternion, upper arm host 9-axis fusion, forearm host 6-axis fusion,
 //! so both fusion paths run. The subject is calibrated (guided T-pose + N-pose, following the
-//! pipeline's cues) early and again every [`RECALIBRATE_S`]. Checks, at the end:
+//! engine's cues) early and again every [`RECALIBRATE_S`]. Checks, at the end:
 //! decoder counters exact (bytes == fed, frames == messages, no error, no lost frame), health
 //! samples == decoded samples per sensor with zero lost and zero invalid, every kinematic output
 //! finite, recorded rows == decoded samples, and VmRSS growth after warm-up below
@@ -20,8 +20,9 @@ use std::time::Instant;
 use armcap::acquisition::timebase::Timebase;
 use armcap::acquisition::{Event, LinkSnapshot, LinkState, TimedSample};
 use armcap::config::Config;
+use armcap::engine::{Engine, EngineCommand, EngineOptions};
 use armcap::fusion::Mode;
-use armcap::pipeline::{CalibrationRequest, Pipeline};
+use armcap::pipeline::CalibrationRequest;
 use armcap::protocol::{Decoder, Message, Protocol, decoder_for};
 use armcap::recording::session::{Session, SessionMeta, SessionSummary, SessionWriter};
 use armcap::sim::{SimSettings, Simulator};
@@ -64,7 +65,7 @@ struct Tally {
 struct Rig {
     sim: Simulator,
     decoder: Box<dyn Decoder>,
-    pipeline: Pipeline,
+    engine: Engine,
     timebase: Timebase,
     writer: Option<SessionWriter>,
     tally: Tally,
@@ -93,7 +94,7 @@ impl Rig {
         Rig {
             sim: Simulator::new(SimSettings::default()),
             decoder: decoder_for(Protocol::Frame),
-            pipeline: Pipeline::new(&cfg),
+            engine: Engine::new(&cfg, EngineOptions::default()),
             timebase: Timebase::new(),
             writer,
             tally: Tally::default(),
@@ -102,7 +103,7 @@ impl Rig {
         }
     }
 
-    /// One step: simulate, decode, hand every message to the pipeline and the recorder.
+    /// One step: simulate, decode, hand every message to the engine and the recorder.
     fn step(&mut self) {
         self.buf.clear();
         self.msgs.clear();
@@ -133,9 +134,9 @@ impl Rig {
                 }
                 other => Event::Device(other),
             };
-            self.pipeline.on_event(&ev, now);
+            self.engine.on_acquisition_event(&ev, now);
         }
-        self.pipeline.tick(now);
+        self.engine.on_frame(now);
     }
 
     /// Once a simulated second: link report, cue the subject, check the output, flush.
@@ -147,14 +148,15 @@ impl Rig {
             paused: false,
             protocol: armcap::protocol::Protocol::Frame,
         };
-        self.pipeline.on_event(&Event::Stats(snap), now);
+        self.engine.on_acquisition_event(&Event::Stats(snap), now);
         if now >= *next_calibration {
-            self.pipeline.request(CalibrationRequest::Guided, now);
+            let cmd = EngineCommand::Calibrate(CalibrationRequest::Guided);
+            self.engine.on_command(cmd, now);
             self.tally.calibrations += 1;
             *next_calibration += RECALIBRATE_S;
         }
-        self.sim.cue(now, self.pipeline.cue());
-        if let Some(out) = self.pipeline.output() {
+        self.sim.cue(now, self.engine.cue());
+        if let Some(out) = self.engine.pipeline().output() {
             self.tally.outputs += 1;
             let a = out.angles;
             let text = format!("{a:?} {:?}", out.positions);
@@ -214,7 +216,7 @@ fn check_counts(rig: &Rig, duration_s: f64) {
     let now = rig.sim.time_s();
     for (id, &n) in t.samples.iter().enumerate() {
         assert!(n.abs_diff(expected) <= 1, "sensor {id}: {n} of ~{expected}");
-        let h = rig.pipeline.health().sensor(id as u8, now).expect("health");
+        let h = rig.engine.health().sensor(id as u8, now).expect("health");
         assert_eq!((h.samples, h.lost, h.invalid), (n, 0, 0), "sensor {id}");
     }
     assert!(

@@ -147,7 +147,7 @@ fn a_calibration_for_another_side_or_map_is_not_restored() {
     let mut h = Harness::new(&left);
     let said = h.sim.engine.set_subject(made.clone(), 0.0, UNIX0_S);
     assert!(said.contains("for the right arm"), "{said}");
-    assert!(h.pipeline().calibration().is_none());
+    assert!(h.engine().calibration().is_none());
     let mut moved = cfg.clone();
     moved.sensors.swap(1, 2);
     moved.sensors[1].segment = Segment::UpperArm;
@@ -155,7 +155,7 @@ fn a_calibration_for_another_side_or_map_is_not_restored() {
     let mut h = Harness::new(&moved);
     let said = h.sim.engine.set_subject(made, 0.0, UNIX0_S);
     assert!(said.contains("sensor map differs"), "{said}");
-    assert!(h.pipeline().calibration().is_none());
+    assert!(h.engine().calibration().is_none());
 }
 
 #[test]

@@ -297,7 +297,7 @@ fn a_config_that_maps_only_the_torso_says_so_and_refuses_to_calibrate() {
     let fx = h
         .sim
         .command(EngineCommand::Calibrate(CalibrationRequest::Guided));
-    let reply = fx.reply.expect("a reply").expect_err("refused");
+    let reply = fx.reply.expect("a reply").expect_err("refused").to_string();
     assert!(reply.contains("upper_arm, forearm"), "{reply}");
     h.run_until(2.0);
     assert!(h.app.calibration.guided.is_none(), "no capture started");
@@ -341,17 +341,13 @@ fn t_with_independent_headings_asks_first_and_its_warning_is_readable_at_80x24()
         armcap::app::Request::Pipeline(Action::StartTPoseCalibration)
     );
     h.request(CalibrationRequest::TPoseOnly);
-    let before = h.pipeline().calibration_generation();
+    let before = h.engine().calibration_changes();
     let deadline = h.now_s + 30.0;
-    while h.pipeline().calibration_generation() == before && h.now_s < deadline {
+    while h.engine().calibration_changes() == before && h.now_s < deadline {
         let t = h.now_s + 0.1;
         h.run_until(t);
     }
-    assert_ne!(
-        h.pipeline().calibration_generation(),
-        before,
-        "T-pose solved"
-    );
+    assert_ne!(h.engine().calibration_changes(), before, "T-pose solved");
     h.run_until(h.now_s + 0.5);
     let text = screen(&h.app, 80, 24);
     let flat: String = text

@@ -253,8 +253,8 @@ impl Headless {
             Some(Ok(msg)) => eprintln!("armcap: {msg}"),
             Some(Err(e)) => {
                 eprintln!("armcap: error: {e}");
-                if e.contains("recording incomplete") {
-                    self.failure = Some(e);
+                if matches!(e, crate::engine::EngineError::RecordingIncomplete { .. }) {
+                    self.failure = Some(e.to_string());
                 }
             }
             None => {}
@@ -263,7 +263,7 @@ impl Headless {
 
     /// Note link changes (for stderr and the exit verdict).
     fn observe_link(&mut self) {
-        let Some(link) = self.driver.engine().pipeline().link() else {
+        let Some(link) = self.driver.engine().link() else {
             return;
         };
         let name = link.state.name();

@@ -933,9 +933,7 @@ fn write_rows(
             ..EngineOptions::default()
         },
     );
-    engine
-        .pipeline_mut()
-        .adopt_calibration(Some(calibration.clone()), 0.0);
+    engine.adopt_calibration(Some(calibration.clone()), 0.0);
     let id_of = |seg: Segment| {
         cfg.sensors
             .iter()

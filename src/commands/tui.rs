@@ -147,7 +147,7 @@ impl Monitor {
             super::source::save_subject_profile(p);
         }
         if let Some(Err(e)) = fx.reply {
-            self.app.message = Some(e);
+            self.app.message = Some(e.to_string());
         }
         let now_s = self.driver.now_s();
         if let Some(r) = self.driver.replay() {
@@ -187,7 +187,7 @@ impl Monitor {
         match fx.reply {
             Some(Err(e)) => {
                 log::warn!("{e}");
-                self.app.message = Some(e);
+                self.app.message = Some(e.to_string());
             }
             // Set-up replies say what changed (the assignment learnt, the profile saved).
             Some(Ok(m)) if setup_command => self.app.message = Some(m),

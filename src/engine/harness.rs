@@ -179,15 +179,15 @@ impl SimHarness {
 
     /// Run a full guided calibration from now; returns the time it finished.
     pub fn calibrate(&mut self) -> Option<f64> {
-        let before = self.engine.pipeline().calibration_generation();
+        let before = self.engine.calibration_changes();
         self.command(EngineCommand::Calibrate(CalibrationRequest::Guided));
         let start = self.now_s;
-        while self.engine.pipeline().calibration_generation() == before
+        while self.engine.calibration_changes() == before
             && self.now_s < start + CALIBRATION_TIMEOUT_S
         {
             self.step(STEP_S);
         }
-        (self.engine.pipeline().calibration_generation() != before).then_some(self.now_s)
+        (self.engine.calibration_changes() != before).then_some(self.now_s)
     }
 
     /// Answer the engine's commands as the acquisition thread does; returns what is left for

@@ -133,7 +133,7 @@ impl LiveSession {
                 Ok(Event::Link(LinkState::Stopped)) => {}
                 Ok(Event::Stats(mut snap)) => {
                     if snap.state == LinkState::Stopped
-                        && let Some(prev) = self.engine.pipeline().link()
+                        && let Some(prev) = self.engine.link()
                     {
                         snap.state = prev.state.clone();
                     }

@@ -290,7 +290,7 @@ impl Drive<'_> {
                 continue;
             };
             let fresh = p.orientation_time_s(seg) == Some(ts.host_time_s);
-            if let (true, Some(q)) = (fresh, p.raw_orientations_partial(seg)) {
+            if let (true, Some(q)) = (fresh, p.raw_orientation(seg)) {
                 rows.push(orientation_row(ts.host_time_s, seg, q));
             }
         }
@@ -367,7 +367,6 @@ pub fn run_session(
         _ => None,
     };
     let invalid_samples = engine
-        .pipeline()
         .health()
         .snapshot(f64::INFINITY)
         .sensors

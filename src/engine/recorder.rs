@@ -15,7 +15,6 @@ use std::sync::Arc;
 use super::{Effects, Engine};
 use crate::acquisition::{CaptureSink, ChunkDecoder, Command, RawSink};
 use crate::config::Config;
-use crate::pipeline::Pipeline;
 use crate::protocol::{Protocol, decoder_for};
 use crate::recording::session::{CalibrationOrigin, SessionEvent, SessionMeta, rfc3339_utc};
 use crate::recording::writer::{DEFAULT_QUEUE_RECORDS, Recorder, RecorderStatus, RecorderTx};
@@ -99,27 +98,28 @@ impl ActiveRecording {
     }
 }
 
-/// The metadata of a recording of `cfg` from `source`, with what the pipeline knows now (the
-/// device's HELLO, the protocol the decoder locked onto). Times in the files are session times
+/// The metadata of a recording by `engine`: its configuration and source, with what it knows
+/// now (the device's HELLO, the protocol the decoder locked onto). Times in the files are session times
 /// (the clock every `t` that leaves armcap uses), so `start_host_time_s` is 0.
-pub fn session_meta(cfg: &Config, source: &str, pipeline: &Pipeline) -> SessionMeta {
-    let protocol = locked_protocol(cfg, pipeline);
+pub fn session_meta(engine: &Engine) -> SessionMeta {
+    let (cfg, source) = (&engine.cfg, engine.opts.source_label.as_str());
+    let protocol = locked_protocol(cfg, engine.link());
     let mut meta = SessionMeta::new(source, protocol, 0.0);
     meta.sensors = cfg.sensors.iter().map(|s| (s.id, s.segment)).collect();
     meta.segment_lengths_m = cfg.body.segments_m;
     meta.side = cfg.body.side;
     meta.heading = cfg.calibration.heading;
-    meta.device = pipeline.device().cloned();
+    meta.device = engine.device().cloned();
     meta.config_toml = toml::to_string(cfg).unwrap_or_default();
     meta
 }
 
 /// The protocol the live decoder speaks: the configured one, or what `auto` locked onto.
-fn locked_protocol(cfg: &Config, pipeline: &Pipeline) -> Protocol {
+fn locked_protocol(cfg: &Config, link: Option<&crate::acquisition::LinkSnapshot>) -> Protocol {
     if cfg.source.protocol != Protocol::Auto {
         return cfg.source.protocol;
     }
-    pipeline.link().map_or(Protocol::Auto, |l| l.protocol)
+    link.map_or(Protocol::Auto, |l| l.protocol)
 }
 
 /// A new, empty directory `DIR/session-<UTC time to the millisecond>` (with `-2`, `-3`, …
@@ -173,9 +173,9 @@ impl Engine {
                 }
             },
         };
-        let mut meta = session_meta(&self.cfg, &self.opts.source_label, &self.pipeline);
+        let mut meta = session_meta(self);
         meta.subject = self.subject().map(|p| p.name.clone());
-        let protocol = locked_protocol(&self.cfg, &self.pipeline);
+        let protocol = locked_protocol(&self.cfg, self.link.as_ref());
         let decoder = ChunkDecoder::new(Box::new(move || decoder_for(protocol)));
         match Recorder::start_decoding(&dir, meta, DEFAULT_QUEUE_RECORDS, decoder) {
             Ok(recorder) => {
@@ -229,7 +229,7 @@ impl Engine {
     pub(super) fn capture_started(&mut self, t_s: f64) {
         let seeds = self.pipeline.fusion_seeds();
         let heading = self.pipeline.heading_seed();
-        let device = self.pipeline.device().cloned();
+        let device = self.device.clone();
         let calibration = self.current_calibration().map(Box::new);
         let Some(r) = self.recordings.first_unstarted_mut() else {
             return;
@@ -259,11 +259,10 @@ impl Engine {
         if let Some(device) = device {
             r.event(t_s, SessionEvent::Hello { device });
         }
-        self.seen_generation = self.pipeline.calibration_generation();
     }
 
     /// The oldest capture ended: flush and close its session.
-    pub(super) fn finish_recording(&mut self) -> Option<Result<String, String>> {
+    pub(super) fn finish_recording(&mut self) -> Option<Result<String, super::EngineError>> {
         if self.recordings.0.is_empty() {
             return None;
         }
@@ -278,7 +277,10 @@ impl Engine {
         );
         log::info!("{line}");
         Some(match st.last_error {
-            Some(e) => Err(format!("{}: recording incomplete: {e}", r.dir.display())),
+            Some(cause) => Err(super::EngineError::RecordingIncomplete {
+                dir: r.dir.clone(),
+                cause,
+            }),
             None => Ok(line),
         })
     }

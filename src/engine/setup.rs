@@ -45,8 +45,9 @@ struct Subject {
     profile: SubjectProfile,
     /// Unix time minus session time, s (to date calibrations).
     unix_offset_s: f64,
-    /// Generation of the calibration restored from the profile, while it is the one in force.
-    restored_generation: Option<u64>,
+    /// The change of the calibration in force that restored the profile's, while it is the
+    /// one in force ([`Engine::calibration_changes`]).
+    restored_change: Option<u64>,
 }
 
 /// Set-up state the engine carries; see the module docs.
@@ -119,11 +120,11 @@ impl Engine {
 
     /// True while the calibration in force is the one restored from the subject profile.
     pub fn calibration_restored(&self) -> bool {
-        let generation = self.pipeline.calibration_generation();
+        let changes = self.calibration_changes;
         self.setup
             .subject
             .as_ref()
-            .is_some_and(|s| s.restored_generation == Some(generation))
+            .is_some_and(|s| s.restored_change == Some(changes))
     }
 
     /// Run for the subject of `profile` (its side, lengths and sensor map are already in the
@@ -134,17 +135,20 @@ impl Engine {
         let mut subject = Subject {
             profile,
             unix_offset_s: now_unix_s - now_s,
-            restored_generation: None,
+            restored_change: None,
         };
         let name = subject.profile.name.clone();
         let message = match self.restorable(&subject.profile) {
             Ok(saved) => {
                 let at_s = saved.made_unix_s - subject.unix_offset_s;
                 let age_h = (now_s - at_s) / 3600.0;
-                self.pipeline
-                    .adopt_calibration(Some(saved.calibration.clone()), at_s);
-                self.adopted_pending = true;
-                subject.restored_generation = Some(self.pipeline.calibration_generation());
+                let map = self.sensor_map();
+                let change = self
+                    .calibrations
+                    .adopt(Some(saved.calibration.clone()), at_s, &map);
+                let mut fx = Effects::default();
+                self.calibration_changed(change, now_s, &mut fx);
+                subject.restored_change = Some(self.calibration_changes);
                 format!(
                     "subject {name}: calibration of {} restored ({age_h:.1} h old, {}); \
                      press h for a heading reset",
@@ -205,7 +209,7 @@ impl Engine {
             self.setup.assignment.cancel();
             return Some(Effects::reply(Ok("sensor assignment cancelled".into())));
         }
-        let calibrating = self.pipeline.cue().is_some() || self.pipeline.mag_capture().is_some();
+        let calibrating = self.calibration_cue().is_some();
         if self.setup.identify.is_some() && !calibrating {
             return Some(self.identify(Switch::Off));
         }
@@ -225,7 +229,7 @@ impl Engine {
     }
 
     fn start_assignment(&mut self, now_s: f64) -> Result<String, String> {
-        let busy = self.pipeline.cue().is_some() || self.pipeline.mag_capture().is_some();
+        let busy = self.calibration_cue().is_some();
         if busy {
             return Err("a calibration is running: finish it or cancel it (Esc) first".into());
         }
@@ -245,8 +249,20 @@ impl Engine {
             return Effects::reply(Err("no sensor assignment to confirm (a starts one)".into()));
         };
         let map = proposal.map();
-        self.pipeline.remap(&map, now_s);
+        self.pipeline.remap(&map);
+        for &(id, _) in &map {
+            self.health.expect(id);
+        }
         self.apply_map_to_config(&map);
+        let sorted = self.sensor_map();
+        let kept = match self.calibrations.remapped(now_s, &sorted) {
+            Some(change) => {
+                let mut fx = Effects::default();
+                self.calibration_changed(change, now_s, &mut fx);
+                false
+            }
+            None => self.calibrations.current().is_some(),
+        };
         let mut line = format!("sensor assignment: {}", proposal.describe());
         let mut fx = Effects::default();
         match self.setup.subject.as_mut() {
@@ -255,14 +271,20 @@ impl Engine {
                     .iter()
                     .map(|&(id, segment)| AssignedSensor { id, segment })
                     .collect();
-                s.profile.calibration = None;
-                s.restored_generation = None;
+                if !kept {
+                    s.profile.calibration = None;
+                }
+                s.restored_change = None;
                 fx.profile = Some(s.profile.clone());
                 line.push_str(&format!(" (saved for subject {})", s.profile.name));
             }
             None => line.push_str(" (not saved: start with --subject NAME to keep it)"),
         }
-        line.push_str("; calibrate again (c)");
+        line.push_str(if kept {
+            "; the map did not change: the calibration is kept"
+        } else {
+            "; calibrate again (c)"
+        });
         log::info!("{line}");
         fx.reply = Some(Ok(line));
         fx
@@ -290,8 +312,8 @@ impl Engine {
     /// Write the subject profile now (with the calibration in force, if any).
     pub(super) fn save_subject(&mut self) -> Effects {
         let current = self
-            .pipeline
-            .calibration()
+            .calibrations
+            .current()
             .map(|c| (c.calibration.clone(), c.at_s));
         let Some(s) = self.setup.subject.as_mut() else {
             return Effects::reply(Err("no subject profile: start with --subject NAME".into()));
@@ -314,8 +336,8 @@ impl Engine {
         fx: &mut Effects,
     ) {
         let current = self
-            .pipeline
-            .calibration()
+            .calibrations
+            .current()
             .map(|c| (c.calibration.clone(), c.at_s));
         let Some(s) = self.setup.subject.as_mut() else {
             return;

@@ -22,11 +22,11 @@ impl Engine {
         let p = self.pipeline();
         Status {
             t: now_s,
-            link: link_status(self.source_label(), p),
-            sensors: Keyed(sensor_statuses(p, now_s)),
+            link: link_status(self.source_label(), self.link()),
+            sensors: Keyed(sensor_statuses(self, now_s)),
             calibration: calibration_status(self, now_s),
             angles: p.output().map(|o| measured_angles(now_s, &o)),
-            filter: Keyed(filter_statuses(p, now_s)),
+            filter: Keyed(filter_statuses(self, now_s)),
             heading_correction: heading_status(p),
             sim_angles: self.truth().map(|(t, v)| AnglesStatus::from_values(t, v)),
             recording: self.recording().map(|(dir, st)| RecordingStatus {
@@ -46,8 +46,7 @@ impl Engine {
     }
 }
 
-fn link_status(source: &str, p: &Pipeline) -> LinkStatus {
-    let l = p.link();
+fn link_status(source: &str, l: Option<&crate::acquisition::LinkSnapshot>) -> LinkStatus {
     let s = l.map(|l| l.stats).unwrap_or_default();
     LinkStatus {
         source: source.to_string(),
@@ -74,9 +73,10 @@ fn link_status(source: &str, p: &Pipeline) -> LinkStatus {
 }
 
 /// Every sensor the health tracker knows (the mapped ones are always known), in id order.
-fn sensor_statuses(p: &Pipeline, now_s: f64) -> Vec<(String, SensorStatus)> {
+fn sensor_statuses(e: &Engine, now_s: f64) -> Vec<(String, SensorStatus)> {
+    let p = e.pipeline();
     let mapped: std::collections::BTreeMap<u8, Segment> = p.sensors().collect();
-    p.health()
+    e.health()
         .snapshot(now_s)
         .sensors
         .iter()
@@ -93,13 +93,11 @@ fn sensor_statuses(p: &Pipeline, now_s: f64) -> Vec<(String, SensorStatus)> {
                 invalid: h.invalid,
                 age_ms: h.age_s.map(|a| a * 1e3),
                 norm_error_max: h.norm_error_max,
-                slot: p.slot(h.id).map(|s| s.label()),
+                slot: e.slot(h.id).map(|s| s.label()),
                 state: h.state,
-                nominal_rate_hz: p.nominal_rate_hz(h.id),
+                nominal_rate_hz: e.nominal_rate_hz(h.id),
                 norm_error: h.last_norm_error,
-                quat: segment
-                    .and_then(|s| p.raw_orientations_partial(s))
-                    .map(quat_to_wxyz),
+                quat: segment.and_then(|s| p.raw_orientation(s)).map(quat_to_wxyz),
             };
             (key, status)
         })
@@ -107,18 +105,18 @@ fn sensor_statuses(p: &Pipeline, now_s: f64) -> Vec<(String, SensorStatus)> {
 }
 
 fn calibration_status(engine: &Engine, now_s: f64) -> CalibrationStatus {
-    let p = engine.pipeline();
-    let phase = p.guided().phase();
+    let cals = engine.calibrations();
+    let phase = cals.phase();
     let running = matches!(phase, Phase::Countdown { .. } | Phase::Capturing { .. });
-    let current = p.calibration();
-    let state = match (running || p.mag_capture().is_some(), &current) {
+    let current = cals.current();
+    let state = match (running || engine.mag_capture().is_some(), &current) {
         (true, _) => CalibrationState::Running,
         (false, Some(_)) => CalibrationState::Calibrated,
         (false, None) => CalibrationState::None,
     };
     let q = current.as_ref().map(|c| &c.calibration.quality);
     let cfg = engine.config();
-    let since = p.guided_finished_at_s().map(|t| now_s - t);
+    let since = cals.finished_at_s().map(|t| now_s - t);
     CalibrationStatus {
         state,
         side: cfg.body.side,
@@ -128,16 +126,17 @@ fn calibration_status(engine: &Engine, now_s: f64) -> CalibrationStatus {
         quality: q.map(|q| q.summary()),
         warning: q.and_then(|q| q.warnings.first().cloned()),
         prompt: phase.prompt().or_else(|| {
-            p.mag_capture()
+            engine
+                .mag_capture()
                 .map(|_| "turn each sensor slowly in all directions".to_string())
         }),
         solve_warnings: q.map(|q| q.warnings.clone()).unwrap_or_default(),
         made_at_s: current.as_ref().map(|c| c.at_s),
-        guided: guided_status(&phase, p.countdown_s(), since),
-        magnetometer: p.mag_capture().map(|cap| MagStatus {
+        guided: guided_status(&phase, cals.countdown_s(), since),
+        magnetometer: engine.mag_capture().map(|cap| MagStatus {
             elapsed_s: cap.elapsed_s(now_s),
             coverage: cap.progress().iter().map(|m| (m.id, m.coverage)).collect(),
-            target_coverage: crate::pipeline::magcal::TARGET_COVERAGE,
+            target_coverage: crate::engine::magcal::TARGET_COVERAGE,
         }),
     }
 }
@@ -194,14 +193,15 @@ fn measured_angles(t: f64, o: &ArmState) -> AnglesStatus {
     }
 }
 
-fn filter_statuses(p: &Pipeline, now_s: f64) -> Vec<(String, FilterStatus)> {
+fn filter_statuses(e: &Engine, now_s: f64) -> Vec<(String, FilterStatus)> {
+    let p = e.pipeline();
     p.sensors()
         .filter_map(|(_, seg)| {
             let (mode, status) = p.filter_status(seg)?;
             let mut r = FilterStatus {
                 segment: seg,
                 source: mode,
-                state: board_phase(p, seg, now_s),
+                state: board_phase(e, seg, now_s),
                 rest: None,
                 bias_dps: None,
                 mag: None,
@@ -229,11 +229,11 @@ fn filter_statuses(p: &Pipeline, now_s: f64) -> Vec<(String, FilterStatus)> {
 }
 
 /// The board's own filter state for the sensor on `segment` (settling, ok, error code).
-fn board_phase(p: &Pipeline, segment: Segment, now_s: f64) -> FilterPhase {
-    let Some((id, _)) = p.sensors().find(|(_, s)| *s == segment) else {
+fn board_phase(e: &Engine, segment: Segment, now_s: f64) -> FilterPhase {
+    let Some((id, _)) = e.pipeline().sensors().find(|(_, s)| *s == segment) else {
         return FilterPhase::Absent;
     };
-    match p.health().sensor(id, now_s) {
+    match e.health().sensor(id, now_s) {
         None => FilterPhase::Absent,
         Some(h) if h.samples == 0 => FilterPhase::Absent,
         Some(h) => match h.status.as_ref().filter(|st| st.err != 0) {
@@ -275,13 +275,14 @@ fn setup_status(engine: &Engine, now_s: f64) -> SetupStatus {
         IdentifyStatus {
             sensor: named.map(|n| n.id),
             segment: named.and_then(|n| segment_of(n.id)),
-            slot: named.and_then(|n| p.slot(n.id)).map(|s| s.label()),
+            slot: named.and_then(|n| engine.slot(n.id)).map(|s| s.label()),
             rate_dps: named.map(|n| n.rate_dps),
             moving: named.is_some_and(|n| n.moving),
         }
     });
-    let fault = p.setup_fault_at_s().and_then(|at| {
-        let q = &p.calibration()?.calibration.quality;
+    let cals = engine.calibrations();
+    let fault = cals.setup_fault_at_s().and_then(|at| {
+        let q = &cals.current()?.calibration.quality;
         Some(FaultStatus {
             message: q.suspected.first()?.message(),
             age_s: now_s - at,
