@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::hint::black_box;
 
 use armcap::calibration::{Pose, Settings, capture_pose, solve_tpose};
-use armcap::commands::process::{CalibrateSpec, ProcessOptions, process_text};
+use armcap::commands::process::{ProcessOptions, process_text};
 use armcap::kinematics::{BodyModel, Side, earth_from_body, forward, joint_angles};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DQuat;
@@ -75,16 +75,14 @@ fn per_frame(c: &mut Criterion) {
 fn process_throughput(c: &mut Criterion) {
     let csv = session_csv();
     let rows = csv.lines().count() as u64 - 1;
+    let mut cfg = armcap::config::Config::default();
+    cfg.calibration.heading = armcap::calibration::HeadingMode::Shared;
+    cfg.calibration.heading_correction = Some(armcap::heading::HeadingCorrection::Off);
     let options = ProcessOptions {
-        model: BodyModel::default(),
-        settings: Settings::DEFAULT,
-        calibrate: vec![CalibrateSpec {
-            pose: Pose::TPose,
-            t_s: 0.5,
-        }],
+        cfg,
+        calibrate: vec![(Pose::TPose, 0.5)],
         aliases: Vec::new(),
         skip_invalid: false,
-        heading_correction: armcap::heading::HeadingCorrection::Off,
         causal: false,
         calibration: None,
     };

@@ -33,6 +33,17 @@ pub use solve::{
 };
 pub use timeline::Timeline;
 
+/// A sample this little outside a pose window still counts as in it, s: `T ± 0.25` must take
+/// the samples printed as exactly that (0.55 − 0.3 is 0.25000000000000006 in f64).
+pub const WINDOW_EDGE_S: f64 = 1e-9;
+
+/// The one window rule of every re-solve from `POSE@T` (a session's `--calibrate`, a CSV's,
+/// a session recorded with pose times only): a sample at `t_s` belongs to the window
+/// `centre_s ± half_s`, edges included.
+pub fn in_window(t_s: f64, centre_s: f64, half_s: f64) -> bool {
+    (t_s - centre_s).abs() <= half_s + WINDOW_EDGE_S
+}
+
 /// What a guided calibration (or the guided sensor assignment) asks of the subject: said on
 /// screen, and sent to the device as a CUE frame ([`crate::protocol::frame::encode_cue`]) that
 /// the simulated subject follows and real firmware ignores.

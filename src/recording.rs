@@ -72,6 +72,8 @@ pub enum RecordingError {
         t_s: f64,
         /// Why it failed.
         reason: String,
+        /// The sample that moved most, when the subject was not still: its segment and time.
+        moved: Option<(crate::kinematics::Segment, f64)>,
     },
     /// `meta.json` holds a value that cannot be trusted (the field and the way past it named).
     #[error("meta.json: {reason}")]

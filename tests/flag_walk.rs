@@ -568,14 +568,15 @@ fn process_probe(flag: &str) -> Result<(), String> {
             csv_changes(&["--config", s(&left)])
         }
         "heading_correction" => {
+            // Independent headings correct the elbow by default; `off` must change the rows.
             let ind = ["--heading", "independent"];
             let base = process(&f.quats, &with_cal(&ind)).1;
             let (o, t) = process(
                 &f.quats,
-                &with_cal(&["--heading", "independent", "--heading-correction", "elbow"]),
+                &with_cal(&["--heading", "independent", "--heading-correction", "off"]),
             );
             ok(&o)?;
-            differ(t, base, "elbow correction")
+            differ(t, base, "elbow correction switched off")
         }
         "causal" => {
             let elbow = ["--heading", "independent", "--heading-correction", "elbow"];

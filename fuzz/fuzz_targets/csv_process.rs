@@ -4,9 +4,8 @@
 //! writes only finite numbers.
 #![no_main]
 
-use armcap::calibration::{Pose, Settings};
-use armcap::commands::process::{CalibrateSpec, ProcessOptions, process_text};
-use armcap::kinematics::BodyModel;
+use armcap::calibration::Pose;
+use armcap::commands::process::{ProcessOptions, process_text};
 use armcap::recording::session::SAMPLES_HEADER;
 
 /// Headers the input is read under (chosen by its first byte).
@@ -27,21 +26,18 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
         3 => body.to_string(),
         h => format!("{}\n{body}", HEADERS[h]),
     };
+    // The elbow heading correction (smoothed or causal) runs on fuzzed rows too.
+    let mut cfg = armcap::config::Config::default();
+    cfg.calibration.heading_correction = Some(if mode & 0x40 != 0 {
+        armcap::heading::HeadingCorrection::Elbow
+    } else {
+        armcap::heading::HeadingCorrection::Off
+    });
     let options = ProcessOptions {
-        model: BodyModel::default(),
-        settings: Settings::DEFAULT,
-        calibrate: vec![CalibrateSpec {
-            pose: Pose::TPose,
-            t_s: 0.05,
-        }],
+        cfg,
+        calibrate: vec![(Pose::TPose, 0.05)],
         aliases: Vec::new(),
         skip_invalid: mode & 0x80 != 0,
-        // The elbow heading correction (smoothed or causal) runs on fuzzed rows too.
-        heading_correction: if mode & 0x40 != 0 {
-            armcap::heading::HeadingCorrection::Elbow
-        } else {
-            armcap::heading::HeadingCorrection::Off
-        },
         causal: mode & 0x20 != 0,
         calibration: None,
     };

@@ -72,6 +72,18 @@ pub enum StartCalibration {
 }
 
 impl SourceArgs {
+    /// The body and calibration flags, as every command applies them.
+    pub fn overrides(&self) -> config::Overrides {
+        config::Overrides {
+            side: self.side,
+            heading: self.heading,
+            heading_correction: self.heading_correction,
+            height_m: self.height,
+            segments_m: self.segments,
+            ..config::Overrides::default()
+        }
+    }
+
     /// These flags, with any left unset taken from `fallback` (flags given before the
     /// subcommand, as in `armcap --config F monitor`).
     pub fn or(self, fallback: SourceArgs) -> SourceArgs {
@@ -102,20 +114,6 @@ impl SourceArgs {
         let d = self.subject.is_some() || self.segments.is_some() || self.height.is_some();
         a || b || c || d
     }
-}
-
-/// The segment lengths in force: `base` (configuration or profile), replaced by those of
-/// `height_m` (`--height`), then by each length `segments` gives (`--segments`).
-pub fn resolve_lengths(
-    base: [f64; 4],
-    height_m: Option<f64>,
-    segments: Option<[Option<f64>; 4]>,
-) -> [f64; 4] {
-    let from_height = height_m.map_or(base, |h| {
-        crate::kinematics::SegmentLengths::from_height(h).as_array()
-    });
-    let over = segments.unwrap_or_default();
-    std::array::from_fn(|i| over[i].unwrap_or(from_height[i]))
 }
 
 /// Flags of the live monitor (also accepted by `armcap` without a subcommand).
@@ -221,19 +219,10 @@ pub fn resolve_source_config(args: &SourceArgs) -> anyhow::Result<Config> {
     if let Some(p) = args.protocol {
         cfg.source.protocol = p;
     }
-    if let Some(h) = args.heading {
-        cfg.calibration.heading = h;
-    }
     if let Some(name) = &args.subject {
         apply_subject(&mut cfg, name)?;
     }
-    if let Some(s) = args.side {
-        cfg.body.side = s;
-    }
-    if args.heading_correction.is_some() {
-        cfg.calibration.heading_correction = args.heading_correction;
-    }
-    cfg.body.segments_m = resolve_lengths(cfg.body.segments_m, args.height, args.segments);
+    args.overrides().apply(&mut cfg);
     config::validate(&cfg).map_err(|(key, msg)| anyhow::anyhow!("command line: {key}: {msg}"))?;
     Ok(cfg)
 }
@@ -252,7 +241,7 @@ pub fn load_subject(name: &str) -> anyhow::Result<Option<SubjectProfile>> {
 
 /// Put subject `name`'s side, segment lengths and sensor map (if it has a profile) into
 /// `cfg`; each segment keeps the fusion configured for it.
-fn apply_subject(cfg: &mut Config, name: &str) -> anyhow::Result<()> {
+pub fn apply_subject(cfg: &mut Config, name: &str) -> anyhow::Result<()> {
     let Some(p) = load_subject(name)? else {
         return Ok(());
     };

@@ -1,57 +1,43 @@
-//! `armcap process`: calibrate and compute joint angles/positions from a quaternion CSV, offline.
+//! `armcap process`: joint angles and positions, offline, from a quaternion CSV or a recorded
+//! session, through the session engine: the same chain, the same re-solve from `POSE@T` and the
+//! same window rule as `export` ([`crate::engine::offline`]); nothing is re-implemented here.
 //!
-//! Owns the CSV formats of this command, its flags, and writing OUT atomically (temp file +
-//! rename, so a failed run never leaves an OUT that looks complete). The maths is the same code
-//! the live monitor uses: [`crate::calibration`] and [`crate::kinematics`]; nothing is
-//! re-implemented here.
+//! INPUT (a CSV): header naming at least `t,sensor,qw,qx,qy,qz` (any order, extra columns
+//! ignored; optional `gx,gy,gz` rad/s and `ax,ay,az` m/s², sensor frame); `t` in seconds on one
+//! clock; rows of different sensors interleave freely (they are stably sorted by t). Read by
+//! `csv_in`. OUTPUT: [`OUTPUT_HEADER`], one row per distinct input t once every sensor has
+//! reported, each sensor sample-and-held.
 //!
-//! INPUT: header naming at least `t,sensor,qw,qx,qy,qz` (any order, extra columns ignored); `t`
-//! in seconds; rows of different sensors interleave freely (they are stably sorted by t).
-//! OUTPUT: [`OUTPUT_HEADER`], one row per distinct input t once every sensor has reported, each
-//! sensor sample-and-held.
+//! The configuration of a CSV run is layered once ([`crate::config::Overrides`]): the session's
+//! `meta.json` when the CSV is a session's `samples.csv`, else the configuration files
+//! (`--config`, or the user's and `./config.toml`), then the `--subject` profile, then the
+//! flags. Unusable rows follow the one rule (`docs/FORMATS.md`).
 //!
-//! Settings of a CSV run: flags, else what the configuration files set (`--config`, or the
-//! user's file and `./config.toml`: `[body]`, `[calibration]`, `[[sensor]]` ids), else this
-//! command's defaults. Unusable rows follow the one rule (`docs/FORMATS.md`): armcap's own
-//! `samples.csv` skips and counts them, a user's CSV fails at `file:line` unless
-//! `--skip-invalid`.
+//! Owns this command's flags, its configuration and writing OUT atomically. Must not own the
+//! maths.
 
-use std::fmt;
+mod csv_in;
+
 use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use anyhow::Context;
-use glam::DQuat;
 
-use crate::acquisition::{Event, TimedSample};
-use crate::calibration::{
-    Calibration, CaptureError, HeadingMode, Pose, Settings, capture_pose, solve_tpose,
-    solve_tpose_npose,
-};
-use crate::engine::{Engine, EngineOptions, Sampling};
-use crate::kinematics::{
-    BodyModel, MAX_QUAT_NORM_ERROR, Segment, SegmentLengths, Side, quat_from_wxyz,
-    unit_quat_from_wxyz,
-};
+use crate::acquisition::TimedSample;
+use crate::calibration::{Calibration, HeadingMode, Pose};
+use crate::config::Config;
+use crate::engine::Sampling;
+use crate::engine::offline::{OfflineInput, OfflineOptions};
+use crate::kinematics::{Segment, Side};
 use crate::protocol::Sample;
+use crate::recording::RecordingError;
 use crate::recording::csv::write_row;
-use crate::recording::session::{
-    RowTimes, SAMPLES_HEADER, SampleRow, SkippedRows, check_sample_row, parse_sample_row,
-};
+use crate::recording::session::SkippedRows;
+use csv_in::{Row, input_error, parse_rows};
 
 pub use crate::recording::csv::OUTPUT_HEADER;
-
-/// Input columns that must be present.
-const REQUIRED_COLUMNS: [&str; 6] = ["t", "sensor", "qw", "qx", "qy", "qz"];
-
-/// A quaternion shorter than this is "zero" (no orientation); others must pass the one rule,
-/// [`crate::kinematics::unit_quat_from_wxyz`].
-const MIN_QUAT_NORM: f64 = 1e-6;
-
-/// Slack on calibration-window edges so `T ± 0.25` includes samples printed as exactly that.
-const WINDOW_EDGE_S: f64 = 1e-9;
 
 /// Flags of `armcap process`.
 #[derive(Debug, Clone, clap::Args)]
@@ -63,14 +49,15 @@ pub struct ProcessArgs {
     #[arg(short = 'o', long = "output", value_name = "OUT.csv")]
     pub output: PathBuf,
     /// Sensor headings: shared (magnetometer fusion) or independent (6-axis, e.g. DMP).
-    /// Default: shared for a CSV, the session's recorded mode for a session directory.
+    /// Default: the session's (a session directory, or a CSV in one), else the configuration's
+    /// (independent: board quaternions).
     #[arg(long, value_name = "shared|independent")]
     pub heading: Option<HeadingMode>,
     /// POSE@T: the subject held POSE (tpose or npose) around time T s (window ±0.25 s).
     /// Give tpose@T, optionally also npose@T. Required for a CSV; for a session directory
     /// (from `armcap record` or `r`), the calibrations it recorded are used without it.
-    #[arg(long = "calibrate", value_name = "POSE@T")]
-    pub calibrate: Vec<CalibrateSpec>,
+    #[arg(long = "calibrate", value_name = "POSE@T", value_parser = crate::commands::export::parse_pose_at)]
+    pub calibrate: Vec<(Pose, f64)>,
     /// Segment lengths L1,L2,L3,L4 in metres (sternum→neck, neck→shoulder, upper arm, forearm);
     /// leave one empty to keep it (from --height, the subject, the session or the default).
     #[arg(long, value_name = "L1,L2,L3,L4", value_parser = crate::cli::values::segment_overrides)]
@@ -84,7 +71,7 @@ pub struct ProcessArgs {
     #[arg(long, value_name = "NAME")]
     pub subject: Option<String>,
     /// Which arm carries the sensors.
-    /// Default: right for a CSV, the session's recorded side for a session directory.
+    /// Default: the session's (a session directory, or a CSV in one), else the configuration's.
     #[arg(long, value_name = "right|left")]
     pub side: Option<Side>,
     /// Torso sensor axis pointing anterior when worn: +x, -x, +y, -y, +z or -z (default +z,
@@ -118,46 +105,15 @@ pub struct ProcessArgs {
     /// Session directory: output frame rate, Hz (default: the rate the live monitor ran at).
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
-    /// Elbow heading correction, elbow or off (a CSV: off unless asked, its orientations are
-    /// taken as given; a session: its own, elbow with independent headings). A CSV may carry
-    /// `gx,gy,gz` (rad/s, sensor frame) for it.
+    /// Elbow heading correction, elbow or off (default: the session's, else the
+    /// configuration's: elbow with independent headings). A CSV may carry `gx,gy,gz` (rad/s,
+    /// sensor frame) for it, and `ax,ay,az` (m/s²).
     #[arg(long, value_enum)]
     pub heading_correction: Option<crate::heading::HeadingCorrection>,
     /// With the elbow heading correction: as the live monitor applies it (causal), not the
     /// forward–backward smoothed one.
     #[arg(long)]
     pub causal: bool,
-}
-
-/// `POSE@T` of `--calibrate`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CalibrateSpec {
-    /// The pose held.
-    pub pose: Pose,
-    /// Centre of the window (s).
-    pub t_s: f64,
-}
-
-impl FromStr for CalibrateSpec {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let (pose, t) = s
-            .split_once('@')
-            .ok_or_else(|| format!("'{s}' is not POSE@T (e.g. tpose@2.5)"))?;
-        let pose = pose.parse::<Pose>().map_err(|e| e.to_string())?;
-        let t_s = t
-            .parse::<f64>()
-            .ok()
-            .filter(|t| t.is_finite() && t.abs() <= crate::cli::values::MAX_POSE_TIME_S)
-            .ok_or_else(|| format!("'{t}' is not a time in seconds"))?;
-        Ok(CalibrateSpec { pose, t_s })
-    }
-}
-
-impl fmt::Display for CalibrateSpec {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}@{}", self.pose, self.t_s)
-    }
 }
 
 /// `NAME=SEGMENT` of `--sensor`.
@@ -186,20 +142,16 @@ impl FromStr for SensorAlias {
 /// Everything `process` needs besides the data.
 #[derive(Debug, Clone)]
 pub struct ProcessOptions {
-    /// Arm side and segment lengths.
-    pub model: BodyModel,
-    /// Calibration settings.
-    pub settings: Settings,
-    /// The `--calibrate` windows.
-    pub calibrate: Vec<CalibrateSpec>,
-    /// Sensor name → segment (the default names are always accepted).
+    /// The configuration of the run: body, calibration settings, sensor map, heading
+    /// correction (layered: see the module docs).
+    pub cfg: Config,
+    /// The `--calibrate` windows, (pose, centre s).
+    pub calibrate: Vec<(Pose, f64)>,
+    /// Sensor name → segment (the segment names are always accepted).
     pub aliases: Vec<SensorAlias>,
     /// Skip and count unusable rows instead of failing on the first.
     pub skip_invalid: bool,
-    /// The elbow heading correction (default off for a CSV: its orientations are taken as
-    /// they are).
-    pub heading_correction: crate::heading::HeadingCorrection,
-    /// With the correction on: as the live monitor would have applied it, not smoothed.
+    /// With the heading correction on: as the live monitor would have applied it, not smoothed.
     pub causal: bool,
     /// A calibration to use when no `--calibrate` window is given (a subject's saved one).
     pub calibration: Option<Calibration>,
@@ -216,6 +168,8 @@ pub struct ProcessSummary {
     pub skipped: SkippedRows,
     /// The calibration used.
     pub calibration: Calibration,
+    /// What the run had to decide, for the operator.
+    pub notes: Vec<String>,
 }
 
 /// Why processing failed; `Display` is `file:line: reason` where a line is known.
@@ -254,20 +208,6 @@ fn located(file: &str, line: Option<usize>, reason: &str) -> String {
     }
 }
 
-/// One validated input sample.
-#[derive(Debug, Clone, Copy)]
-struct Row {
-    t_s: f64,
-    segment: Segment,
-    /// The quaternion as read, scalar-first (the engine normalises it).
-    wxyz: [f64; 4],
-    /// `gx,gy,gz`, rad/s, sensor frame, when the file has them and the row fills them.
-    gyro: Option<[f64; 3]>,
-    /// Unit quaternion.
-    q: DQuat,
-    line: usize,
-}
-
 /// Run `armcap process`.
 pub fn run(args: ProcessArgs) -> anyhow::Result<()> {
     if args.input.is_dir() {
@@ -297,14 +237,31 @@ pub fn run(args: ProcessArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The options of a CSV run: flags, else what the configuration files set (`--config`, or the
-/// user's and `./config.toml`), else this command's defaults (right arm, shared heading).
+/// The options of a CSV run, its configuration layered once (see the module docs).
 fn csv_options(args: &ProcessArgs) -> anyhow::Result<ProcessOptions> {
-    let files = crate::config::config_files(args.config.as_deref());
-    let (cfg, set) = crate::config::load_layered_explicit(&files)?;
-    if !files.is_empty() {
-        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-        eprintln!("armcap process: configuration from {}", names.join(", "));
+    let mut cfg = csv_base_config(args)?;
+    let subject = process_subject(args)?;
+    if let Some(name) = &args.subject {
+        super::args::apply_subject(&mut cfg, name)?;
+    }
+    crate::config::Overrides {
+        side: args.side,
+        heading: args.heading,
+        heading_correction: args.heading_correction,
+        height_m: args.height,
+        segments_m: args.segments,
+        torso_forward: args.torso_forward,
+        stillness_deg: args.stillness_deg,
+    }
+    .apply(&mut cfg);
+    crate::config::validate(&cfg)
+        .map_err(|(key, msg)| anyhow::anyhow!("command line: {key}: {msg}"))?;
+    let correction = cfg.calibration.heading_correction_mode();
+    if args.causal && correction == crate::heading::HeadingCorrection::Off {
+        anyhow::bail!(
+            "--causal says how the heading correction is applied, and it is off here (turn it \
+             on with --heading-correction elbow)"
+        );
     }
     let mut aliases = args.sensor.clone();
     // The config's sensor ids name sensors too (a CSV whose sensor column holds ids).
@@ -314,86 +271,55 @@ fn csv_options(args: &ProcessArgs) -> anyhow::Result<ProcessOptions> {
             segment: s.segment,
         });
     }
-    let subject = process_subject(args)?;
-    let model = csv_model(args, &cfg, &set, subject.as_ref());
-    let calibration = subject_calibration(args, subject.as_ref(), model.side)?;
-    let file_correction = set
-        .contains("calibration.heading_correction")
-        .then(|| cfg.calibration.heading_correction_mode());
+    let calibration = subject_calibration(args, subject.as_ref(), cfg.body.side)?;
     Ok(ProcessOptions {
-        model,
-        settings: csv_settings(args, &cfg, &set),
+        cfg,
         calibrate: args.calibrate.clone(),
         aliases,
         skip_invalid: args.skip_invalid,
-        // Off unless asked for: a CSV's angles are the calibration's, row by row (the
-        // kinematics contract); `--heading-correction elbow` or the file turns it on.
-        heading_correction: args
-            .heading_correction
-            .or(file_correction)
-            .unwrap_or(crate::heading::HeadingCorrection::Off),
         causal: args.causal,
         calibration,
     })
 }
 
-/// Keys the configuration files set (dotted), see [`crate::config::load_layered_explicit`].
-type SetKeys = std::collections::BTreeSet<String>;
-
-/// Side and lengths: flag (`--side`; `--height`, then `--segments`), else the `--subject`
-/// profile, else file, else right arm and the default lengths.
-fn csv_model(
-    args: &ProcessArgs,
-    cfg: &crate::config::Config,
-    set: &SetKeys,
-    subject: Option<&crate::config::subjects::SubjectProfile>,
-) -> BodyModel {
-    let file = cfg.body_model();
-    let base = subject
-        .map(|p| p.segments_m)
-        .or(set
-            .contains("body.segments_m")
-            .then_some(file.lengths.as_array()))
-        .unwrap_or(SegmentLengths::DEFAULT.as_array());
-    BodyModel {
-        side: args
-            .side
-            .or(subject.map(|p| p.side))
-            .or(set.contains("body.side").then_some(file.side))
-            .unwrap_or(Side::Right),
-        lengths: SegmentLengths::from_array(super::args::resolve_lengths(
-            base,
-            args.height,
-            args.segments,
-        )),
+/// The configuration a CSV run starts from: the session's when the CSV is a session's
+/// `samples.csv` (it says how it was recorded: heading mode, side, lengths, sensor map), else
+/// the configuration files.
+fn csv_base_config(args: &ProcessArgs) -> anyhow::Result<Config> {
+    let dir = args.input.parent().filter(|d| {
+        args.input.file_name() == Some(std::ffi::OsStr::new("samples.csv"))
+            && d.join(crate::recording::session::META_FILE).is_file()
+    });
+    if let Some(dir) = dir {
+        if let Some(c) = &args.config {
+            anyhow::bail!(
+                "--config {}: {} is a session's samples.csv, which carries the configuration it \
+                 was recorded with; override it with flags",
+                c.display(),
+                args.input.display()
+            );
+        }
+        let session = crate::recording::session::Session::open(dir)?;
+        let (cfg, notes) = crate::engine::export::session_config(
+            &session.meta,
+            &crate::engine::export::ExportOptions::default(),
+        )?;
+        eprintln!(
+            "armcap process: configuration from the session's meta.json ({})",
+            dir.display()
+        );
+        for n in notes {
+            eprintln!("armcap process: {n}");
+        }
+        return Ok(cfg);
     }
-}
-
-/// Calibration settings: flag, else file, else [`Settings::DEFAULT`] (shared heading).
-fn csv_settings(args: &ProcessArgs, cfg: &crate::config::Config, set: &SetKeys) -> Settings {
-    let file = cfg.calibration_settings();
-    let from_file = |key: &str| set.contains(&format!("calibration.{key}"));
-    let d = Settings::DEFAULT;
-    Settings {
-        torso_forward_axis: args
-            .torso_forward
-            .map(crate::kinematics::Axis::vector)
-            .or(from_file("torso_forward_axis").then_some(file.torso_forward_axis))
-            .unwrap_or(d.torso_forward_axis),
-        heading_mode: args
-            .heading
-            .or(from_file("heading").then_some(file.heading_mode))
-            .unwrap_or(d.heading_mode),
-        stillness_threshold_deg: args
-            .stillness_deg
-            .or(from_file("stillness_deg").then_some(file.stillness_threshold_deg))
-            .unwrap_or(d.stillness_threshold_deg),
-        window_half_s: if from_file("window_s") {
-            file.window_half_s
-        } else {
-            d.window_half_s
-        },
+    let files = crate::config::config_files(args.config.as_deref());
+    let cfg = crate::config::load_layered(&files)?;
+    if !files.is_empty() {
+        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        eprintln!("armcap process: configuration from {}", names.join(", "));
     }
+    Ok(cfg)
 }
 
 /// `armcap process DIR`: a recorded session, through the engine exactly as `export csv`.
@@ -428,11 +354,11 @@ fn run_session(args: &ProcessArgs) -> anyhow::Result<()> {
         .map_or(session.meta.segment_lengths_m, |p| p.segments_m);
     let lengths_given = subject.is_some() || args.height.is_some() || args.segments.is_some();
     let opts = ExportOptions {
-        calibrate: args.calibrate.iter().map(|c| (c.pose, c.t_s)).collect(),
+        calibrate: args.calibrate.clone(),
         heading: args.heading,
         side: args.side.or(subject.as_ref().map(|p| p.side)),
         segments_m: lengths_given
-            .then(|| super::args::resolve_lengths(base, args.height, args.segments)),
+            .then(|| crate::config::resolve_lengths(base, args.height, args.segments)),
         rate_hz: args.rate,
         fusion: args.fusion,
         offline_fusion: args.offline,
@@ -529,6 +455,9 @@ fn report(summary: &ProcessSummary, output: &Path) {
     for warning in &q.warnings {
         eprintln!("armcap process: warning: {warning}");
     }
+    for n in &summary.notes {
+        eprintln!("armcap process: {n}");
+    }
 }
 
 /// Write through `produce` to `path` by [`super::output::write_output`]'s rules.
@@ -540,452 +469,130 @@ fn write_atomically<T>(
     super::output::write_output(path, protected, |w| produce(w).map_err(anyhow::Error::from))
 }
 
-/// Process CSV `text` (named `file` in errors) into `out`. The same path as the live monitor:
-/// capture → solve → apply → forward kinematics and joint angles.
+/// Process CSV `text` (named `file` in errors) into `out`, through the session engine offline
+/// (the same run as a session's: [`crate::engine::offline::run`]).
 pub fn process_text(
     text: &str,
     file: &str,
     options: &ProcessOptions,
     out: &mut impl Write,
 ) -> Result<ProcessSummary, ProcessError> {
-    let (mut rows, skipped) = parse_rows(text, file, options)?;
+    let (mut rows, skipped) = parse_rows(text, file, &options.aliases, options.skip_invalid)?;
     if !rows.is_sorted_by(|a, b| a.t_s <= b.t_s) {
         rows.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     }
-    let calibration = calibrate(&rows, file, options)?;
-    let rows_out = write_rows(&rows, &calibration, options, out)?;
+    check_calibrate(&options.calibrate, options.calibration.is_some())?;
+    let mut cfg = options.cfg.clone();
+    for s in &mut cfg.sensors {
+        s.fusion = crate::fusion::Mode::Board; // a CSV holds orientations
+    }
+    let samples = timed_samples(&rows, &cfg, file)?;
+    let opts = OfflineOptions {
+        calibrate: options.calibrate.clone(),
+        sampling: Some(Sampling::EachInstant),
+        causal: options.causal,
+        calibration: options.calibration.clone(),
+        ..OfflineOptions::default()
+    };
+    let input = OfflineInput {
+        samples,
+        ..OfflineInput::default()
+    };
+    let run =
+        crate::engine::offline::run(&cfg, input, &opts).map_err(|e| run_error(e, &rows, file))?;
+    let calibration = run
+        .timeline
+        .as_ref()
+        .and_then(|t| t.entries().iter().find_map(|(_, c)| c.clone()))
+        .ok_or_else(|| input_error(file, None, "no calibration".into()))?;
+    writeln!(out, "{OUTPUT_HEADER}")?;
+    let mut rows_out = 0;
+    for f in &run.frames {
+        if let Some(o) = &f.output {
+            write_row(out, f.t_s, &o.angles, &o.positions)?;
+            rows_out += 1;
+        }
+    }
+    out.flush()?;
     Ok(ProcessSummary {
         rows_in: rows.len(),
         rows_out,
         skipped,
         calibration,
+        notes: run.notes,
     })
 }
 
-/// Column positions of the required columns in the header.
-fn header_columns(header: &str, file: &str, line: usize) -> Result<[usize; 6], ProcessError> {
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
-    let mut columns = [0; 6];
-    for (slot, wanted) in columns.iter_mut().zip(REQUIRED_COLUMNS) {
-        *slot = names
-            .iter()
-            .position(|n| *n == wanted)
-            .ok_or_else(|| ProcessError::Input {
-                file: file.to_owned(),
-                line: Some(line),
-                reason: format!(
-                    "missing column '{wanted}' (header must contain {})",
-                    REQUIRED_COLUMNS.join(",")
-                ),
-            })?;
-    }
-    Ok(columns)
-}
-
-/// Parse and validate every data row, by the one rule for unusable rows: in armcap's own
-/// `samples.csv` (its header) an unusable sample is skipped and counted; in any other CSV an
-/// unusable or malformed row is an error at its line unless `skip_invalid`.
-fn parse_rows(
-    text: &str,
-    file: &str,
-    options: &ProcessOptions,
-) -> Result<(Vec<Row>, SkippedRows), ProcessError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .filter(|(_, l)| !l.trim().is_empty());
-    let Some((header_line, header)) = lines.next() else {
-        return Err(input_error(file, None, "empty file (no header)".into()));
-    };
-    let (rows, skipped) = if header == SAMPLES_HEADER {
-        parse_own_rows(text, file, options)?
-    } else {
-        let columns = header_columns(header, file, header_line)?;
-        let gyro_cols = gyro_columns(header);
-        let width = columns.iter().max().map_or(0, |m| m + 1);
-        let mut rows = Vec::with_capacity(text.len() / 40);
-        let mut skipped = SkippedRows::default();
-        for (line, content) in lines {
-            match parse_row(content, &columns, width, &options.aliases) {
-                Ok(row) => rows.push(Row {
-                    line,
-                    gyro: gyro_cols.and_then(|c| gyro_of(content, c)),
-                    ..row
-                }),
-                Err(RowError::Unusable(reason) | RowError::Malformed(reason))
-                    if options.skip_invalid =>
-                {
-                    skipped.note(line, reason);
-                }
-                Err(RowError::Unusable(reason) | RowError::Malformed(reason)) => {
-                    return Err(input_error(file, Some(line), reason));
-                }
-            }
-        }
-        (rows, skipped)
-    };
-    if rows.is_empty() {
-        let why = match &skipped.first {
-            Some((line, why)) => format!(
-                "no usable data rows ({} skipped, first at line {line}: {why})",
-                skipped.count
-            ),
-            None => "no data rows".into(),
-        };
-        return Err(input_error(file, None, why));
-    }
-    Ok((rows, skipped))
-}
-
-/// Positions of `gx,gy,gz` in the header, if it has all three.
-fn gyro_columns(header: &str) -> Option<[usize; 3]> {
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
-    let at = |n: &str| names.iter().position(|h| *h == n);
-    Some([at("gx")?, at("gy")?, at("gz")?])
-}
-
-/// The row's gyro reading, when all three cells hold finite numbers.
-fn gyro_of(content: &str, cols: [usize; 3]) -> Option<[f64; 3]> {
-    let fields: Vec<&str> = content.split(',').map(str::trim).collect();
-    let v = cols.map(|c| fields.get(c).and_then(|f| f.parse::<f64>().ok()));
-    let [Some(x), Some(y), Some(z)] = v else {
-        return None;
-    };
-    [x, y, z].iter().all(|c| c.is_finite()).then_some([x, y, z])
-}
-
-/// The rows of armcap's own `samples.csv`, read as the session reader reads them: a last line
-/// without its newline was cut short and is not a row; a row that does not parse is an error
-/// (unless `skip_invalid`); a sample that fails [`check_sample_row`], has no usable quaternion,
-/// or comes from an unmapped sensor is skipped and counted.
-fn parse_own_rows(
-    text: &str,
-    file: &str,
-    options: &ProcessOptions,
-) -> Result<(Vec<Row>, SkippedRows), ProcessError> {
-    let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
-    let mut rows = Vec::with_capacity(text.len() / 80);
-    let mut skipped = SkippedRows::default();
-    let mut times = RowTimes::default();
-    for (i, content) in complete.lines().enumerate().skip(1) {
-        let line = i + 1;
-        let content = content.trim_end_matches('\r');
-        if content.trim().is_empty() {
-            continue;
-        }
-        let parsed = match parse_sample_row(content) {
-            Ok(r) => r,
-            Err(reason) if options.skip_invalid => {
-                skipped.note(line, reason);
-                continue;
-            }
-            Err(reason) => return Err(input_error(file, Some(line), reason)),
-        };
-        match times
-            .check(parsed.t_s)
-            .and_then(|()| own_row(&parsed, &options.aliases))
-        {
-            Ok(row) => rows.push(Row { line, ..row }),
-            Err(why) => skipped.note(line, why),
+/// `--calibrate` must name a T-pose (unless a saved calibration is used) and each pose once.
+fn check_calibrate(specs: &[(Pose, f64)], saved: bool) -> Result<(), ProcessError> {
+    for pose in [Pose::TPose, Pose::NPose] {
+        if specs.iter().filter(|(p, _)| *p == pose).count() > 1 {
+            return Err(ProcessError::Options(format!(
+                "--calibrate {pose}@T given more than once"
+            )));
         }
     }
-    Ok((rows, skipped))
-}
-
-/// One `samples.csv` row as a process row, or why it is not usable.
-fn own_row(row: &SampleRow, aliases: &[SensorAlias]) -> Result<Row, String> {
-    check_sample_row(row)?;
-    let segment = segment_of(&row.sensor, aliases)
-        .ok_or_else(|| format!("sensor '{}' is not mapped to a segment", row.sensor))?;
-    let wxyz = row.sample.quat_wxyz.ok_or(
-        "no quaternion (a host-fused sensor: process the session directory, which fuses it)",
-    )?;
-    let gyro = row
-        .sample
-        .gyro_radps
-        .filter(|g| g.iter().all(|c| c.is_finite()));
-    rotation_row(row.t_s, segment, wxyz)
-        .map(|r| Row { gyro, ..r })
-        .map_err(|e| match e {
-            RowError::Unusable(r) | RowError::Malformed(r) => r,
-        })
-}
-
-/// A segment name or an alias.
-fn segment_of(name: &str, aliases: &[SensorAlias]) -> Option<Segment> {
-    name.parse::<Segment>()
-        .ok()
-        .or_else(|| aliases.iter().find(|a| a.name == name).map(|a| a.segment))
-}
-
-/// Why a row was not taken.
-#[derive(Debug, Clone, PartialEq)]
-enum RowError {
-    /// The row is well-formed but its sample is not usable (NaN, zero or non-unit quaternion).
-    Unusable(String),
-    /// The row is not a row of this file's format.
-    Malformed(String),
-}
-
-#[cfg(test)]
-impl RowError {
-    fn reason(self) -> String {
-        match self {
-            RowError::Unusable(r) | RowError::Malformed(r) => r,
-        }
-    }
-}
-
-fn input_error(file: &str, line: Option<usize>, reason: String) -> ProcessError {
-    ProcessError::Input {
-        file: file.to_owned(),
-        line,
-        reason,
-    }
-}
-
-/// The required fields of a line in [`REQUIRED_COLUMNS`] order, picked without allocating,
-/// and the line's field count.
-fn pick_fields<'a>(content: &'a str, columns: &[usize; 6]) -> ([&'a str; 6], usize) {
-    let mut fields = [""; REQUIRED_COLUMNS.len()];
-    let mut count = 0;
-    for (j, field) in content.split(',').enumerate() {
-        count = j + 1;
-        for (slot, column) in fields.iter_mut().zip(columns) {
-            if *column == j {
-                *slot = field.trim();
-            }
-        }
-    }
-    (fields, count)
-}
-
-/// Parse one data line (without its line number).
-fn parse_row(
-    content: &str,
-    columns: &[usize; 6],
-    width: usize,
-    aliases: &[SensorAlias],
-) -> Result<Row, RowError> {
-    let (fields, count) = pick_fields(content, columns);
-    if count < width {
-        return Err(RowError::Malformed(format!(
-            "expected at least {width} fields, found {count}"
-        )));
-    }
-    let t_s = number(fields[0], "t").map_err(RowError::Malformed)?;
-    crate::input::check_sample_time(t_s).map_err(RowError::Malformed)?;
-    let name = fields[1];
-    let segment = segment_of(name, aliases).ok_or_else(|| {
-        RowError::Malformed(format!(
-            "unknown sensor '{name}' (expected torso, upper_arm, forearm or a --sensor alias)"
-        ))
-    })?;
-    let mut wxyz = [0.0; 4];
-    for (k, value) in wxyz.iter_mut().enumerate() {
-        *value = number(fields[2 + k], REQUIRED_COLUMNS[2 + k]).map_err(RowError::Unusable)?;
-    }
-    rotation_row(t_s, segment, wxyz)
-}
-
-/// A row of `segment` at `t_s` if `wxyz` is a usable rotation (the one rule,
-/// [`crate::kinematics::unit_quat_from_wxyz`]).
-fn rotation_row(t_s: f64, segment: Segment, wxyz: [f64; 4]) -> Result<Row, RowError> {
-    let norm = quat_from_wxyz(wxyz).length();
-    if norm < MIN_QUAT_NORM {
-        return Err(RowError::Unusable(
-            "zero quaternion (no orientation)".into(),
+    let tpose = specs.iter().any(|(p, _)| *p == Pose::TPose);
+    if !(tpose || saved && specs.is_empty()) {
+        return Err(ProcessError::Options(
+            "--calibrate tpose@T is required (optionally with npose@T)".into(),
         ));
     }
-    let q = unit_quat_from_wxyz(wxyz).ok_or_else(|| {
-        RowError::Unusable(format!(
-            "quaternion norm {norm:.4} is not a rotation (| ‖q‖ − 1 | > {MAX_QUAT_NORM_ERROR})"
-        ))
-    })?;
-    Ok(Row {
-        t_s,
-        segment,
-        wxyz,
-        gyro: None,
-        q,
-        line: 0,
-    })
+    Ok(())
 }
 
-/// A finite number, or a reason naming the column.
-fn number(text: &str, column: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Err(format!("{column} is not finite ('{text}')")),
-        Err(_) => Err(format!("{column} is not a number ('{text}')")),
-    }
+/// The rows as the board samples of the configured sensor ids.
+fn timed_samples(rows: &[Row], cfg: &Config, file: &str) -> Result<Vec<TimedSample>, ProcessError> {
+    let id_of = |seg: Segment| cfg.sensors.iter().find(|s| s.segment == seg).map(|s| s.id);
+    rows.iter()
+        .map(|row| {
+            let id = id_of(row.segment).ok_or_else(|| {
+                input_error(
+                    file,
+                    Some(row.line),
+                    format!(
+                        "{} rows, but the configuration maps no sensor to it ([[sensor]])",
+                        row.segment
+                    ),
+                )
+            })?;
+            Ok(TimedSample {
+                host_time_s: row.t_s,
+                sample: Sample {
+                    sensor_id: id,
+                    quat_wxyz: Some(row.wxyz),
+                    gyro_radps: row.gyro,
+                    accel_mps2: row.accel,
+                    ..Sample::default()
+                },
+            })
+        })
+        .collect()
 }
 
-/// The `--calibrate` windows → a solved calibration.
-fn calibrate(
-    rows: &[Row],
-    file: &str,
-    options: &ProcessOptions,
-) -> Result<Calibration, ProcessError> {
-    let find = |pose: Pose| -> Result<Option<CalibrateSpec>, ProcessError> {
-        let mut specs = options.calibrate.iter().filter(|s| s.pose == pose);
-        let first = specs.next().copied();
-        match specs.next() {
-            Some(_) => Err(ProcessError::Options(format!(
-                "--calibrate {pose}@T given more than once"
-            ))),
-            None => Ok(first),
+/// An offline run's error as the CSV's: a subject who moved is named at the row that moved.
+fn run_error(e: RecordingError, rows: &[Row], file: &str) -> ProcessError {
+    match e {
+        RecordingError::Calibration {
+            pose,
+            t_s,
+            reason,
+            moved,
+        } => {
+            let line = moved.and_then(|(seg, t)| {
+                rows.iter()
+                    .find(|r| r.segment == seg && r.t_s == t)
+                    .map(|r| r.line)
+            });
+            let what = if moved.is_some() {
+                format!("subject not still: {reason}")
+            } else {
+                reason
+            };
+            input_error(file, line, format!("--calibrate {pose}@{t_s}: {what}"))
         }
-    };
-    let tpose = match (find(Pose::TPose)?, &options.calibration) {
-        (Some(t), _) => t,
-        (None, Some(preset)) if options.calibrate.is_empty() => return Ok(preset.clone()),
-        (None, _) => {
-            return Err(ProcessError::Options(
-                "--calibrate tpose@T is required (optionally with npose@T)".into(),
-            ));
-        }
-    };
-    let npose = find(Pose::NPose)?;
-    let side = options.model.side;
-    let settings = &options.settings;
-    let t = capture_window(rows, file, tpose, settings)?;
-    let solved = match npose {
-        None => solve_tpose(&t, side, settings),
-        Some(n) => solve_tpose_npose(
-            &t,
-            &capture_window(rows, file, n, settings)?,
-            side,
-            settings,
-        ),
-    };
-    solved.map_err(|e| input_error(file, None, format!("calibration failed: {e}")))
-}
-
-/// Capture one `--calibrate` window from the (sorted) rows.
-fn capture_window(
-    rows: &[Row],
-    file: &str,
-    spec: CalibrateSpec,
-    settings: &Settings,
-) -> Result<crate::calibration::PoseCapture, ProcessError> {
-    let half = settings.window_half_s + WINDOW_EDGE_S;
-    let start = rows.partition_point(|r| r.t_s < spec.t_s - half);
-    let end = rows.partition_point(|r| r.t_s <= spec.t_s + half);
-    let mut quats: [Vec<DQuat>; 3] = Default::default();
-    let mut lines: [Vec<usize>; 3] = Default::default();
-    for row in &rows[start..end] {
-        quats[row.segment.index()].push(row.q);
-        lines[row.segment.index()].push(row.line);
+        other => input_error(file, None, other.to_string()),
     }
-    let (lo, hi) = (
-        spec.t_s - settings.window_half_s,
-        spec.t_s + settings.window_half_s,
-    );
-    let samples = [&quats[0][..], &quats[1][..], &quats[2][..]];
-    capture_pose(spec.pose, samples, settings.stillness_threshold_deg).map_err(|e| {
-        let (line, what) = match &e {
-            CaptureError::Moving {
-                segment,
-                worst_sample,
-                ..
-            } => (
-                lines[segment.index()].get(*worst_sample).copied(),
-                format!("subject not still: {e}"),
-            ),
-            _ => (None, e.to_string()),
-        };
-        input_error(
-            file,
-            line,
-            format!("--calibrate {spec}: {what} (window {lo}..{hi} s)"),
-        )
-    })
-}
-
-/// One output row per distinct t once every sensor has reported, each sensor sample-and-held:
-/// the rows go through the session engine (board orientations, the solved calibration, the
-/// heading correction if asked for), its frames through the shared CSV writer.
-fn write_rows(
-    rows: &[Row],
-    calibration: &Calibration,
-    options: &ProcessOptions,
-    out: &mut impl Write,
-) -> Result<usize, ProcessError> {
-    use crate::heading::HeadingCorrection;
-    writeln!(out, "{OUTPUT_HEADER}")?;
-    let model = &options.model;
-    let mut cfg = crate::config::Config::default();
-    cfg.body.side = model.side;
-    cfg.body.segments_m = model.lengths.as_array();
-    cfg.calibration.heading = options.settings.heading_mode;
-    cfg.calibration.heading_correction = Some(options.heading_correction);
-    for s in &mut cfg.sensors {
-        s.fusion = crate::fusion::Mode::Board;
-    }
-    let mut engine = Engine::new(
-        &cfg,
-        EngineOptions {
-            sampling: Some(Sampling::EachInstant),
-            max_hold_s: f64::INFINITY,
-            collect_frames: true,
-            ..EngineOptions::default()
-        },
-    );
-    engine.adopt_calibration(Some(calibration.clone()), 0.0);
-    let id_of = |seg: Segment| {
-        cfg.sensors
-            .iter()
-            .find(|s| s.segment == seg)
-            .map_or(0, |s| s.id)
-    };
-    // Smoothing needs the whole run first; otherwise frames are written as they come.
-    let smooth = options.heading_correction == HeadingCorrection::Elbow && !options.causal;
-    let mut written = 0;
-    let mut kept = Vec::new();
-    for row in rows {
-        let sample = Sample {
-            sensor_id: id_of(row.segment),
-            quat_wxyz: Some(row.wxyz),
-            gyro_radps: row.gyro,
-            ..Sample::default()
-        };
-        let ev = Event::Sample(TimedSample {
-            host_time_s: row.t_s,
-            sample,
-        });
-        engine.on_acquisition_event(&ev, row.t_s);
-        if smooth {
-            kept.extend(engine.take_frames());
-        } else {
-            written += write_frames(&mut engine.take_frames(), out)?;
-        }
-    }
-    engine.finish();
-    kept.extend(engine.take_frames());
-    if smooth {
-        let timeline = crate::calibration::Timeline::fixed(calibration.clone());
-        crate::engine::heading::smooth_elbow(&mut kept, &timeline, model);
-    }
-    written += write_frames(&mut kept, out)?;
-    out.flush()?;
-    Ok(written)
-}
-
-/// Write the calibrated frames in `frames`, draining it.
-fn write_frames(
-    frames: &mut Vec<crate::engine::OutputFrame>,
-    out: &mut impl Write,
-) -> Result<usize, ProcessError> {
-    let mut n = 0;
-    for f in frames.drain(..) {
-        if let Some(o) = &f.output {
-            write_row(out, f.t_s, &o.angles, &o.positions)?;
-            n += 1;
-        }
-    }
-    Ok(n)
 }
 
 #[cfg(test)]
@@ -994,36 +601,14 @@ mod tests {
 
     #[test]
     fn flag_values_parse_and_reject() {
-        let spec: CalibrateSpec = "npose@2.5".parse().expect("spec");
-        assert_eq!(spec.pose, Pose::NPose);
-        assert!((spec.t_s - 2.5).abs() < 1e-12);
-        assert!("tpose".parse::<CalibrateSpec>().is_err());
-        assert!("xpose@1".parse::<CalibrateSpec>().is_err());
-        assert!("tpose@nan".parse::<CalibrateSpec>().is_err());
-        assert_eq!(
-            "-y".parse::<crate::kinematics::Axis>(),
-            Ok(crate::kinematics::Axis::NegY)
-        );
         let alias: SensorAlias = "imu7=forearm".parse().expect("alias");
         assert_eq!(alias.segment, Segment::Forearm);
-    }
-
-    #[test]
-    fn row_errors_name_the_reason() {
-        let cols = [0, 1, 2, 3, 4, 5];
-        let err = |s: &str| {
-            parse_row(s, &cols, 6, &[])
-                .err()
-                .map(RowError::reason)
-                .unwrap_or_default()
-        };
-        assert!(err("0.1,elbow,1,0,0,0").contains("unknown sensor 'elbow'"));
-        assert!(err("0.1,torso,NaN,0,0,0").contains("qw is not finite"));
-        assert!(err("0.1,torso,0,0,0,0").contains("zero quaternion"));
-        assert!(err("0.1,torso,1,0,0").contains("expected at least 6 fields"));
-        assert!(err("x,torso,1,0,0,0").contains("t is not a number"));
-        assert!(err("0.1,torso,2,0,0,0").contains("norm 2.0000 is not a rotation"));
-        let ok = parse_row("0.1,torso,1.05,0,0,0", &cols, 6, &[]).expect("row");
-        assert!((ok.q.w - 1.0).abs() < 1e-12, "normalised");
+        assert!("imu7".parse::<SensorAlias>().is_err());
+        assert!("imu7=elbow".parse::<SensorAlias>().is_err());
+        assert!(check_calibrate(&[(Pose::NPose, 1.0)], false).is_err());
+        assert!(check_calibrate(&[(Pose::TPose, 1.0), (Pose::TPose, 2.0)], false).is_err());
+        assert!(check_calibrate(&[], true).is_ok(), "a saved calibration");
+        assert!(check_calibrate(&[], false).is_err());
+        assert!(check_calibrate(&[(Pose::TPose, 1.0), (Pose::NPose, 3.0)], false).is_ok());
     }
 }

@@ -32,7 +32,7 @@ pub fn replay_config(dir: &Path, live: &Config, args: &SourceArgs) -> anyhow::Re
         side: args.side,
         heading: args.heading,
         segments_m: (args.height.is_some() || args.segments.is_some())
-            .then(|| super::args::resolve_lengths(recorded, args.height, args.segments)),
+            .then(|| crate::config::resolve_lengths(recorded, args.height, args.segments)),
         ..crate::engine::export::ExportOptions::default()
     };
     let (mut cfg, notes) = crate::engine::export::session_config(&session.meta, &opts)

@@ -58,6 +58,21 @@ const STO_NEEDS_TPOSE: &str = "IMUPlacer calibrates on the first row, which must
      T-pose, and this session does not hold the calibration's T-pose: pass --from T (session \
      seconds) at a moment the subject holds the T-pose, or --calibrate tpose@T";
 
+impl ExportOptions {
+    /// The flags that override the session's configuration.
+    pub fn overrides(&self) -> crate::config::Overrides {
+        crate::config::Overrides {
+            side: self.side,
+            heading: self.heading,
+            heading_correction: self.heading_correction,
+            height_m: None,
+            segments_m: self.segments_m.map(|l| l.map(Some)),
+            torso_forward: self.torso_forward,
+            stillness_deg: self.stillness_deg,
+        }
+    }
+}
+
 /// What `export`/`process DIR` flags override.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ExportOptions {
@@ -128,16 +143,10 @@ pub fn session_config(
         agree(meta, &c, opts)?;
         c
     };
-    cfg.body.side = opts.side.unwrap_or(meta.side);
-    cfg.calibration.heading = opts.heading.unwrap_or(meta.heading);
-    cfg.body.segments_m = lengths;
-    if let Some(a) = opts.torso_forward {
-        cfg.calibration.torso_forward_axis = a;
-    }
-    cfg.calibration.stillness_deg = opts.stillness_deg.unwrap_or(cfg.calibration.stillness_deg);
-    if opts.heading_correction.is_some() {
-        cfg.calibration.heading_correction = opts.heading_correction;
-    }
+    cfg.body.side = meta.side;
+    cfg.calibration.heading = meta.heading;
+    cfg.body.segments_m = meta.segment_lengths_m;
+    opts.overrides().apply(&mut cfg);
     Ok((cfg, notes))
 }
 
@@ -227,6 +236,7 @@ pub fn run(
         fusion: opts.fusion,
         offline_fusion: opts.offline_fusion,
         causal: opts.causal,
+        calibration: None,
     };
     let mut run = run_session(session, &cfg, &offline)?;
     run.notes.splice(0..0, notes);

@@ -105,6 +105,22 @@ pub struct OfflineOptions {
     /// The elbow heading correction exactly as the live monitor applied it (causal) instead
     /// of the forward–backward smoothed one.
     pub causal: bool,
+    /// The calibration to apply when neither `calibrate` nor the input says one (a subject
+    /// profile's, for a CSV).
+    pub calibration: Option<crate::calibration::Calibration>,
+}
+
+/// What an offline run reads: time-ordered samples, and what the source said about them.
+#[derive(Debug, Default)]
+pub struct OfflineInput {
+    /// The samples, in time order.
+    pub samples: Vec<TimedSample>,
+    /// The session's events (empty for a CSV).
+    pub events: Vec<TimedEvent>,
+    /// What reading them met, for the operator.
+    pub notes: Vec<String>,
+    /// The device's nominal rate, Hz, if its HELLO is known.
+    pub device_rate_hz: Option<f64>,
 }
 
 /// What an offline run produced.
@@ -274,7 +290,11 @@ impl Drive<'_> {
     /// Every usable orientation the engine computed within `±half_s` of any of `times`, as
     /// rows the calibration captures read.
     fn orientations_near(&self, times: &[f64], half_s: f64) -> Vec<SampleRow> {
-        let near = |t: f64| times.iter().any(|c| (t - c).abs() <= half_s + 1e-9);
+        let near = |t: f64| {
+            times
+                .iter()
+                .any(|c| crate::calibration::in_window(t, *c, half_s))
+        };
         let mut e = Engine::new(self.cfg, EngineOptions::default());
         for seed in self.seeds {
             e.pipeline_mut().apply_fusion_seed(seed);
@@ -315,10 +335,31 @@ pub fn run_session(
     cfg: &Config,
     opts: &OfflineOptions,
 ) -> Result<OfflineRun, RecordingError> {
-    let events = session.events()?;
+    let (samples, notes) = session_samples_with_notes(session)?;
+    let input = OfflineInput {
+        samples,
+        events: session.events()?,
+        notes,
+        device_rate_hz: device_rate_hz(session),
+    };
+    run(cfg, input, opts)
+}
+
+/// Run `input` offline with `cfg`: the one path every offline command takes (`export`,
+/// `process` of a session or of a CSV), the same engine and the same re-solve.
+pub fn run(
+    cfg: &Config,
+    input: OfflineInput,
+    opts: &OfflineOptions,
+) -> Result<OfflineRun, RecordingError> {
+    let OfflineInput {
+        mut samples,
+        events,
+        mut notes,
+        device_rate_hz,
+    } = input;
     let plan = plan(&events);
     let mut cfg = cfg.clone();
-    let (mut samples, mut notes) = session_samples_with_notes(session)?;
     let mut seeds = plan.seeds.clone();
     if let Some(mode) = opts.fusion {
         for s in &mut cfg.sensors {
@@ -348,7 +389,7 @@ pub fn run_session(
         .or(plan
             .output_rate_hz
             .map(|rate_hz| Sampling::Grid { rate_hz }))
-        .or(device_rate_hz(session).map(|rate_hz| Sampling::Grid { rate_hz }))
+        .or(device_rate_hz.map(|rate_hz| Sampling::Grid { rate_hz }))
         .or(estimate_rate_hz(&samples).map(|rate_hz| Sampling::Grid { rate_hz }));
     if let Some(Sampling::Grid { rate_hz }) = sampling {
         check_frame_count(&samples, rate_hz)?;
@@ -481,7 +522,7 @@ fn choose_timeline(
         return Ok(Some(t.clone()));
     }
     if !plan.legacy_poses {
-        return Ok(None);
+        return Ok(opts.calibration.clone().map(Timeline::fixed));
     }
     notes.push(
         "this session was recorded before calibrations were stored: re-solving them from \

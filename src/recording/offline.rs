@@ -20,6 +20,7 @@ fn calib_err(pose: Pose, t_s: f64, reason: impl std::fmt::Display) -> RecordingE
         pose: pose.name().to_string(),
         t_s,
         reason: reason.to_string(),
+        moved: None,
     }
 }
 
@@ -47,14 +48,32 @@ pub fn capture_at(
     settings: &Settings,
 ) -> Result<PoseCapture, RecordingError> {
     let mut window: [Vec<DQuat>; 3] = Default::default();
+    let mut times: [Vec<f64>; 3] = Default::default();
     for (t, seg, q) in quaternion_tracks(rows) {
-        if (t - t_s).abs() <= settings.window_half_s {
+        if crate::calibration::in_window(t, t_s, settings.window_half_s) {
             window[seg].push(q);
+            times[seg].push(t);
         }
     }
     let [a, b, c] = &window;
-    capture_pose(pose, [a, b, c], settings.stillness_threshold_deg)
-        .map_err(|e| calib_err(pose, t_s, e))
+    capture_pose(pose, [a, b, c], settings.stillness_threshold_deg).map_err(|e| {
+        let moved = match &e {
+            crate::calibration::CaptureError::Moving {
+                segment,
+                worst_sample,
+                ..
+            } => times[segment.index()]
+                .get(*worst_sample)
+                .map(|t| (*segment, *t)),
+            _ => None,
+        };
+        RecordingError::Calibration {
+            pose: pose.name().to_string(),
+            t_s,
+            reason: e.to_string(),
+            moved,
+        }
+    })
 }
 
 fn solve(
@@ -116,6 +135,7 @@ pub fn from_events(
             pose: pose_name.clone(),
             t_s: ev.t,
             reason: format!("{e}"),
+            moved: None,
         })?;
         let cap = capture_at(rows, pose, ev.t, settings)?;
         if let Some((t, t_at)) = pending.take() {

@@ -1,0 +1,377 @@
+//! Loading configuration files: TOML into [`Config`] with errors naming the file, the key and
+//! the line; where the files are (XDG, `./config.toml`, `--config`); layering them.
+//!
+//! Owns reading and layering files. Must not know what the values mean (that is
+//! [`super::validate`]).
+
+use std::path::{Path, PathBuf};
+
+use super::Config;
+use super::validate::validate;
+
+/// A configuration error: which file, which key, which line, and why.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {cause}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        cause: std::io::Error,
+    },
+    /// The file is not valid TOML or does not fit the schema.
+    #[error("{path}:{line}: {key}: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line (0 if unknown).
+        line: usize,
+        /// Dotted key path, e.g. `ui.fps`.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn line_at(raw: &str, offset: usize) -> usize {
+    raw[..offset.min(raw.len())].matches('\n').count() + 1
+}
+
+/// Best-effort 1-based line of a dotted key (`ui.thresholds.age_bad_ms`, `sensor[1].segment`).
+fn line_of_key(raw: &str, key: &str) -> usize {
+    let (table, leaf) = key.rsplit_once('.').unwrap_or(("", key));
+    let table = table.split('[').next().unwrap_or("");
+    let leaf = leaf.split('[').next().unwrap_or(leaf);
+    let index: Option<usize> = key
+        .split_once('[')
+        .and_then(|(_, r)| r.split(']').next())
+        .and_then(|n| n.parse().ok());
+    let mut current = String::new();
+    let mut seen = 0usize;
+    for (i, line) in raw.lines().enumerate() {
+        let t = line.trim();
+        if let Some(h) = t.strip_prefix("[[").and_then(|h| h.split("]]").next()) {
+            current = h.trim().to_string();
+            if current == table {
+                seen += 1;
+            }
+        } else if let Some(h) = t.strip_prefix('[').and_then(|h| h.split(']').next()) {
+            current = h.trim().to_string();
+        }
+        let in_table = current == table && index.is_none_or(|n| seen == n + 1);
+        let starts = t
+            .strip_prefix(leaf)
+            .is_some_and(|r| r.trim_start().starts_with('='));
+        if in_table && starts {
+            return i + 1;
+        }
+    }
+    0
+}
+
+pub(super) fn invalid(
+    path: &Path,
+    raw: &str,
+    key: &str,
+    message: impl Into<String>,
+) -> ConfigError {
+    ConfigError::Invalid {
+        path: path.to_path_buf(),
+        line: line_of_key(raw, key),
+        key: key.to_string(),
+        message: message.into(),
+    }
+}
+
+/// Parse one file's text into a validated [`Config`] (defaults for what it omits).
+pub fn parse(path: &Path, raw: &str) -> Result<Config, ConfigError> {
+    let de = toml::de::Deserializer::parse(raw).map_err(|e| toml_error(path, raw, "", &e))?;
+    let cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {
+        let key = e.path().to_string();
+        toml_error(path, raw, &key, e.inner())
+    })?;
+    validate(&cfg).map_err(|(key, msg)| invalid(path, raw, &key, msg))?;
+    Ok(cfg)
+}
+
+fn toml_error(path: &Path, raw: &str, key: &str, e: &toml::de::Error) -> ConfigError {
+    let line = e
+        .span()
+        .map_or_else(|| line_of_key(raw, key), |s| line_at(raw, s.start));
+    ConfigError::Invalid {
+        path: path.to_path_buf(),
+        line,
+        key: if key.is_empty() || key == "." {
+            "(file)".into()
+        } else {
+            key.into()
+        },
+        message: e.message().trim().to_string(),
+    }
+}
+
+/// Load and validate one file (as the whole configuration: see [`load_layered`]).
+pub fn load_file(path: &Path) -> Result<Config, ConfigError> {
+    load_layered(&[path.to_path_buf()])
+}
+
+/// Whether `table` sets `[source] key`.
+fn sets_source(table: &toml::Table, key: &str) -> bool {
+    table
+        .get("source")
+        .and_then(toml::Value::as_table)
+        .is_some_and(|s| s.contains_key(key))
+}
+
+/// A port that no layer says to use: `[source] port` without a `kind` in any file would
+/// silently run the simulator. Refused at the file and line that set the port (the last one).
+fn check_port_has_kind(layers: &[(&Path, &str, &toml::Table)]) -> Result<(), ConfigError> {
+    if layers.iter().any(|(_, _, t)| sets_source(t, "kind")) {
+        return Ok(());
+    }
+    match layers.iter().rev().find(|(_, _, t)| sets_source(t, "port")) {
+        Some((path, raw, _)) => Err(invalid(
+            path,
+            raw,
+            "source.port",
+            "a port is set but source.kind is not, so the built-in simulator would run: add              kind = \"serial\" to [source] (or remove port)",
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The user configuration file on the XDG path (`$XDG_CONFIG_HOME/armcap/config.toml`, else
+/// `~/.config/armcap/config.toml`), if the environment names one.
+pub fn user_config_path() -> Option<PathBuf> {
+    let base = std::env::var_os("XDG_CONFIG_HOME")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))?;
+    Some(base.join("armcap").join("config.toml"))
+}
+
+/// armcap's data directory on the XDG path (`$XDG_DATA_HOME/armcap`, else
+/// `~/.local/share/armcap`): saved magnetometer calibrations, subject profiles.
+pub fn data_dir() -> Option<PathBuf> {
+    let base = std::env::var_os("XDG_DATA_HOME")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/share")))?;
+    Some(base.join("armcap"))
+}
+
+/// The files that make up the configuration, lowest precedence first.
+///
+/// With `explicit` (`--config FILE`), only that file. Otherwise the XDG user file and then
+/// `./config.toml`, each if it exists.
+pub fn config_files(explicit: Option<&Path>) -> Vec<PathBuf> {
+    if let Some(p) = explicit {
+        return vec![p.to_path_buf()];
+    }
+    [user_config_path(), Some(PathBuf::from("config.toml"))]
+        .into_iter()
+        .flatten()
+        .filter(|p| p.is_file())
+        .collect()
+}
+
+/// Merge TOML table `over` into `base`, key by key (tables recursively, other values replace).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// Load the layered configuration from `files` (each validated on its own first, so errors name
+/// the right file and line). Returns the config and the files used.
+pub fn load_layered(files: &[PathBuf]) -> Result<Config, ConfigError> {
+    let mut layers = Vec::new();
+    for path in files {
+        let raw = std::fs::read_to_string(path).map_err(|cause| ConfigError::Read {
+            path: path.clone(),
+            cause,
+        })?;
+        parse(path, &raw)?;
+        let table: toml::Table =
+            toml::from_str(&raw).map_err(|e| toml_error(path, &raw, "", &e))?;
+        layers.push((path.as_path(), raw, table));
+    }
+    let refs: Vec<_> = layers.iter().map(|(p, r, t)| (*p, r.as_str(), t)).collect();
+    check_port_has_kind(&refs)?;
+    let mut merged = toml::Table::new();
+    for (_, _, table) in layers {
+        merge(&mut merged, table);
+    }
+    let raw = toml::to_string(&merged).unwrap_or_default();
+    parse(Path::new("(merged configuration)"), &raw)
+}
+
+/// The layered configuration (as [`load_layered`]) and the dotted keys the files set
+/// (`body.side`, `calibration.heading`, `sensor`), for a command whose own defaults differ from
+/// the built-in ones where no file says otherwise (`process` of a CSV).
+pub fn load_layered_explicit(
+    files: &[PathBuf],
+) -> Result<(Config, std::collections::BTreeSet<String>), ConfigError> {
+    let cfg = load_layered(files)?;
+    let mut keys = std::collections::BTreeSet::new();
+    for path in files {
+        let raw = std::fs::read_to_string(path).map_err(|cause| ConfigError::Read {
+            path: path.clone(),
+            cause,
+        })?;
+        let table: toml::Table =
+            toml::from_str(&raw).map_err(|e| toml_error(path, &raw, "", &e))?;
+        for (k, v) in &table {
+            keys.insert(k.clone());
+            if let toml::Value::Table(t) = v {
+                keys.extend(t.keys().map(|leaf| format!("{k}.{leaf}")));
+            }
+        }
+    }
+    Ok((cfg, keys))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SourceKind;
+    use crate::heading::HeadingCorrection;
+    use crate::kinematics::Side;
+
+    fn err(raw: &str) -> String {
+        match parse(Path::new("t.toml"), raw) {
+            Ok(_) => panic!("accepted: {raw}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn empty_file_gives_defaults() {
+        assert_eq!(
+            parse(Path::new("t.toml"), "").expect("parse"),
+            Config::default()
+        );
+    }
+
+    #[test]
+    fn unknown_key_names_path_and_line() {
+        let e = err("[ui]\nfps = 30\nfsp = 3\n");
+        assert!(e.starts_with("t.toml:3: ui"), "{e}");
+        assert!(e.contains("fsp"), "{e}");
+    }
+
+    #[test]
+    fn bad_value_names_path_and_line() {
+        let e = err("[source]\nkind = \"serial\"\nbaud = 1200\n");
+        assert_eq!(
+            e,
+            "t.toml:3: source.baud: 1200 baud erases an Arduino Due's flash; refused"
+        );
+        let e = err("[body]\nside = \"middle\"\n");
+        assert!(e.starts_with("t.toml:2: body.side"), "{e}");
+        let e = err(
+            "[[sensor]]\nid = 0\nsegment = \"torso\"\n[[sensor]]\nid = 1\nsegment = \"head\"\n",
+        );
+        assert!(e.starts_with("t.toml:6: sensor[1].segment"), "{e}");
+    }
+
+    #[test]
+    fn heading_correction_defaults_follow_the_heading_mode_and_is_validated() {
+        let c = parse(Path::new("t.toml"), "").expect("parse");
+        assert_eq!(
+            c.calibration.heading_correction_mode(),
+            HeadingCorrection::Elbow
+        );
+        let c = parse(Path::new("t.toml"), "[calibration]\nheading = \"shared\"\n").expect("ok");
+        assert_eq!(
+            c.calibration.heading_correction_mode(),
+            HeadingCorrection::Off
+        );
+        let raw = "[calibration]\nheading = \"shared\"\nheading_correction = \"elbow\"\n";
+        let c = parse(Path::new("t.toml"), raw).expect("parse");
+        assert_eq!(
+            c.calibration.heading_correction_mode(),
+            HeadingCorrection::Elbow
+        );
+        let e = err("[calibration]\nheading_correction = \"shoulder\"\n");
+        assert!(
+            e.starts_with("t.toml:2: calibration.heading_correction"),
+            "{e}"
+        );
+        assert!(e.contains("elbow") && e.contains("off"), "{e}");
+    }
+
+    #[test]
+    fn simulated_drift_and_axis_tilts_are_validated() {
+        let e = err("[simulator]\nheading_drift_deg_per_min = [0.0, 500.0, 0.0]\n");
+        assert!(
+            e.starts_with("t.toml:2: simulator.heading_drift_deg_per_min"),
+            "{e}"
+        );
+        let e = err("[simulator]\nheading_walk_deg_per_sqrt_min = -1.0\n");
+        assert!(e.contains("simulator.heading_walk_deg_per_sqrt_min"), "{e}");
+        let e = err("[simulator]\nelbow_pronation_axis_tilt_deg = [45.0, 0.0]\n");
+        assert!(
+            e.starts_with("t.toml:2: simulator.elbow_pronation_axis_tilt_deg"),
+            "{e}"
+        );
+        let ok = "[simulator]\nmotion = \"varied\"\nheading_drift_deg_per_min = [3.0, -6.0, 9.0]\n\
+                  elbow_flexion_axis_tilt_deg = [8.0, -3.0]\n";
+        parse(Path::new("t.toml"), ok).expect("valid drift settings");
+    }
+
+    #[test]
+    fn a_port_without_a_kind_in_any_layer_is_refused_at_its_line() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (a, b) = (dir.path().join("a.toml"), dir.path().join("b.toml"));
+        std::fs::write(&a, "[ui]\nfps = 10\n").expect("write");
+        std::fs::write(&b, "[source]\nbaud = 9600\nport = \"/dev/ttyUSB0\"\n").expect("write");
+        let e = load_layered(&[a.clone(), b.clone()]).expect_err("refused");
+        let want = format!("{}:3: source.port: a port is set", b.display());
+        assert!(e.to_string().starts_with(&want), "{e}");
+        // Another layer saying which kind makes it fine, in either order.
+        std::fs::write(&a, "[source]\nkind = \"serial\"\n").expect("write");
+        let c = load_layered(&[a.clone(), b.clone()]).expect("load");
+        assert_eq!(
+            (c.source.kind, c.source.port.as_str()),
+            (SourceKind::Serial, "/dev/ttyUSB0")
+        );
+        let c = load_layered(&[b, a]).expect("load");
+        assert_eq!(c.source.kind, SourceKind::Serial);
+    }
+
+    #[test]
+    fn layers_override_key_by_key() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let a = dir.path().join("a.toml");
+        let b = dir.path().join("b.toml");
+        std::fs::write(&a, "[ui]\nfps = 10\n[body]\nside = \"left\"\n").expect("write");
+        std::fs::write(&b, "[ui]\nfps = 20\n").expect("write");
+        let c = load_layered(&[a, b]).expect("load");
+        assert_eq!(c.ui.fps, 20);
+        assert_eq!(c.body.side, Side::Left);
+    }
+}
+
+#[cfg(test)]
+mod repo_config {
+    use super::*;
+    use crate::config::Config;
+
+    #[test]
+    fn the_repository_config_toml_is_the_documented_default() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config.toml");
+        let cfg = load_file(&path).expect("config.toml parses and validates");
+        assert_eq!(
+            cfg,
+            Config::default(),
+            "config.toml must spell out the built-in defaults"
+        );
+    }
+}

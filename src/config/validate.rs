@@ -1,0 +1,193 @@
+//! Value checks that the types alone cannot express (ranges, pairs that must be ordered, ids
+//! mapped once), each naming the key it is about.
+//!
+//! Owns those rules. Must not read files.
+
+use super::{Config, Thresholds};
+use crate::sim::SimSettings;
+
+pub(super) fn check(ok: bool, key: &str, msg: &str) -> Result<(), (String, String)> {
+    if ok {
+        Ok(())
+    } else {
+        Err((key.to_string(), msg.to_string()))
+    }
+}
+
+/// Value checks that the types alone cannot express. Returns the key path and the reason.
+pub fn validate(c: &Config) -> Result<(), (String, String)> {
+    check(
+        c.source.baud != 1200,
+        "source.baud",
+        "1200 baud erases an Arduino Due's flash; refused",
+    )?;
+    check(c.source.baud >= 300, "source.baud", "must be at least 300")?;
+    for (i, s) in c.sensors.iter().enumerate() {
+        let key = format!("sensor[{i}].segment");
+        if c.sensors[..i].iter().any(|o| o.id == s.id) {
+            return Err((
+                format!("sensor[{i}].id"),
+                format!("sensor id {} is mapped twice", s.id),
+            ));
+        }
+        if c.sensors[..i].iter().any(|o| o.segment == s.segment) {
+            return Err((key, format!("segment {} is mapped twice", s.segment)));
+        }
+    }
+    for (i, l) in c.body.segments_m.iter().enumerate() {
+        check(
+            l.is_finite() && *l > 0.0 && *l < 2.0,
+            "body.segments_m",
+            &format!("L{} must be in (0, 2) m", i + 1),
+        )?;
+    }
+    check(
+        (0.0..=30.0).contains(&c.calibration.countdown_s),
+        "calibration.countdown_s",
+        "must be within 0..30 s",
+    )?;
+    check(
+        (0.05..=5.0).contains(&c.calibration.window_s),
+        "calibration.window_s",
+        "must be within 0.05..5 s",
+    )?;
+    let still = c.calibration.stillness_deg;
+    check(
+        still > 0.0 && still <= crate::cli::values::MAX_STILLNESS_DEG,
+        "calibration.stillness_deg",
+        "must be within (0, 30]° (as --stillness-deg)",
+    )?;
+    check(
+        (1..=120).contains(&c.ui.fps),
+        "ui.fps",
+        "must be within 1..120",
+    )?;
+    check(
+        c.simulator.rate_hz >= 1.0 && c.simulator.rate_hz <= 2000.0,
+        "simulator.rate_hz",
+        "must be within 1..2000 Hz",
+    )?;
+    check(
+        c.simulator.noise_deg >= 0.0 && c.simulator.noise_deg <= 20.0,
+        "simulator.noise_deg",
+        "must be within 0..20°",
+    )?;
+    check(
+        (0.0..=1.0).contains(&c.simulator.mag_distortion),
+        "simulator.mag_distortion",
+        "must be within 0..1",
+    )?;
+    validate_sim_drift(&c.simulator)?;
+    let ids = c.simulator.sensor_ids;
+    check(
+        ids[0] != ids[1] && ids[1] != ids[2] && ids[0] != ids[2],
+        "simulator.sensor_ids",
+        "three different wire ids (torso, upper arm, forearm)",
+    )?;
+    check(
+        c.simulator.facing_deg.is_finite(),
+        "simulator.facing_deg",
+        "facing_deg must be a finite angle",
+    )?;
+    validate_thresholds(&c.ui.thresholds)?;
+    check(
+        c.simulator.faults.crash_after_s.is_finite() && c.simulator.faults.crash_after_s >= 0.0,
+        "simulator.faults.crash_after_s",
+        "crash_after_s must be ≥ 0 (0 = never)",
+    )?;
+    let f = &c.simulator.faults;
+    for (name, p) in [
+        ("garbage", f.garbage),
+        ("drop", f.drop),
+        ("corrupt", f.corrupt),
+        ("zero_quat", f.zero_quat),
+    ] {
+        check(
+            (0.0..=1.0).contains(&p),
+            &format!("simulator.faults.{name}"),
+            "a probability in 0..1",
+        )?;
+    }
+    Ok(())
+}
+
+/// Largest simulated heading drift rate accepted, °/min.
+const MAX_SIM_DRIFT_DEG_PER_MIN: f64 = 100.0;
+/// Largest simulated heading random walk accepted, °/√min.
+const MAX_SIM_WALK_DEG_PER_SQRT_MIN: f64 = 30.0;
+/// Largest simulated elbow axis tilt accepted, degrees.
+const MAX_SIM_AXIS_TILT_DEG: f64 = 30.0;
+
+/// The simulator's drift and elbow-axis options must be finite and within their ranges.
+fn validate_sim_drift(s: &SimSettings) -> Result<(), (String, String)> {
+    check(
+        s.heading_drift_deg_per_min
+            .iter()
+            .all(|r| r.is_finite() && r.abs() <= MAX_SIM_DRIFT_DEG_PER_MIN),
+        "simulator.heading_drift_deg_per_min",
+        "each rate must be within ±100 °/min",
+    )?;
+    check(
+        (0.0..=MAX_SIM_WALK_DEG_PER_SQRT_MIN).contains(&s.heading_walk_deg_per_sqrt_min),
+        "simulator.heading_walk_deg_per_sqrt_min",
+        "must be within 0..30 °/√min",
+    )?;
+    let tilt_ok = |t: &[f64; 2]| {
+        t.iter()
+            .all(|d| d.is_finite() && d.abs() <= MAX_SIM_AXIS_TILT_DEG)
+    };
+    check(
+        tilt_ok(&s.elbow_flexion_axis_tilt_deg),
+        "simulator.elbow_flexion_axis_tilt_deg",
+        "each tilt must be within ±30°",
+    )?;
+    check(
+        tilt_ok(&s.elbow_pronation_axis_tilt_deg),
+        "simulator.elbow_pronation_axis_tilt_deg",
+        "each tilt must be within ±30°",
+    )
+}
+
+/// Each threshold pair must be finite and ordered (warn before bad).
+fn validate_thresholds(t: &Thresholds) -> Result<(), (String, String)> {
+    let key = |k: &str| format!("ui.thresholds.{k}");
+    let fraction = [
+        ("rate_warn_fraction", t.rate_warn_fraction),
+        ("rate_bad_fraction", t.rate_bad_fraction),
+    ];
+    for (k, v) in fraction {
+        check((0.0..=1.0).contains(&v), &key(k), "a fraction in 0..1")?;
+    }
+    check(
+        t.rate_bad_fraction <= t.rate_warn_fraction,
+        &key("rate_bad_fraction"),
+        "rate_bad_fraction must not exceed rate_warn_fraction",
+    )?;
+    let pairs = [
+        ("age_warn_ms", t.age_warn_ms, "age_bad_ms", t.age_bad_ms),
+        ("norm_warn", t.norm_warn, "norm_bad", t.norm_bad),
+        (
+            "lost_warn_percent",
+            t.lost_warn_percent,
+            "lost_bad_percent",
+            t.lost_bad_percent,
+        ),
+    ];
+    for (wk, w, bk, b) in pairs {
+        let finite = |v: f64, k: &str| {
+            check(
+                v.is_finite() && v >= 0.0,
+                &key(k),
+                &format!("{k} must be a finite number ≥ 0"),
+            )
+        };
+        finite(w, wk)?;
+        finite(b, bk)?;
+        check(
+            w <= b,
+            &key(wk),
+            &format!("{wk} must not exceed {bk} (warn before bad)"),
+        )?;
+    }
+    Ok(())
+}
