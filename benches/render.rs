@@ -6,7 +6,8 @@
 //! (33 ms apart) alternate so every draw has a real diff, as on a live screen. Owns nothing in
 //! the library; must not touch the terminal.
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/support/harness.rs"]
+#[allow(dead_code)] // the snapshot tests' harness; a bench uses part of it
 mod common;
 
 use std::time::Duration;

@@ -4,12 +4,14 @@
 //! sets a port but no source kind (which would run the simulator). `--side` and `--heading`
 //! with `--replay` are honoured, as `export` takes them.
 
-#[path = "recording_common.rs"]
-mod common;
-mod pty_support;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::path::Path;
 use std::process::{Command, Output};
+
+use crate::support::pty;
+use crate::support::synthetic;
 
 fn armcap_in(cwd: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_armcap"))
@@ -28,7 +30,7 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn speed_on_a_serial_port_is_refused_and_on_the_simulator_honoured() {
     let tmp = tempfile::tempdir().expect("tmp");
-    let (_device, port, _host) = pty_support::pty();
+    let (_device, port, _host) = pty::pty();
     for prefix in [&["monitor", "--headless"][..], &[][..]] {
         let mut args = prefix.to_vec();
         args.extend(["--port", &port, "--speed", "2", "--duration", "5"]);
@@ -69,7 +71,7 @@ fn speed_on_a_serial_port_is_refused_and_on_the_simulator_honoured() {
 fn source_flags_with_a_replay_are_refused() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("s");
-    common::record_sim(&dir, 1.0, &[]);
+    synthetic::record_sim(&dir, 1.0, &[]);
     let d = dir.to_str().expect("utf-8");
     for extra in [
         &["--port", "/dev/ttyACM0"][..],
@@ -97,7 +99,7 @@ fn side_and_heading_with_a_replay_are_honoured() {
     use armcap::kinematics::Side;
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("s");
-    common::record_sim(&dir, 1.0, &[]);
+    synthetic::record_sim(&dir, 1.0, &[]);
     let live = armcap::config::Config::default();
     let plain = MonitorArgs {
         replay: Some(dir.clone()),

@@ -3,13 +3,15 @@
 //! its own heading (board DMP), and within a few degrees when the headings are shared (host
 //! 9-axis fusion). The numbers back the README's advice on `t`.
 
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::calibration::HeadingMode;
 use armcap::config::Config;
 use armcap::fusion::Mode;
 use armcap::pipeline::CalibrationRequest;
-use common::Harness;
+
+use crate::support::harness::Harness;
 
 /// One loop of the simulated subject's script, s.
 const SCRIPT_S: f64 = 33.0;

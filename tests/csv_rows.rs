@@ -10,8 +10,8 @@
 //! - `fuse` reads armcap's `samples.csv` and session directories, and `--mode 6d` needs no
 //!   magnetometer columns.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -20,6 +20,8 @@ use std::process::{Command, Output};
 use armcap::protocol::Sample;
 use armcap::recording::session::{SessionMeta, SessionWriter};
 use glam::DQuat;
+
+use crate::support::synthetic;
 
 fn armcap_in(cwd: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_armcap"))
@@ -339,7 +341,7 @@ fn record_with_zero_quats(dir: &Path, zero: u32) {
     for k in 0..400u32 {
         let mut bytes = Vec::new();
         for id in 0..3u8 {
-            let mut f = common::frame(id, k);
+            let mut f = synthetic::frame(id, k);
             if id == 2 && k % 50 == 7 && k / 50 < zero {
                 f.quat = Some([0; 4]);
             }

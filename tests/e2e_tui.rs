@@ -2,11 +2,12 @@
 //! the guided calibration to finish, freeze the display, compare the joint angles on screen with
 //! the simulator's truth shown beside them, quit with `q`, and check the terminal was restored.
 
-mod tui_pty;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::time::Duration;
 
-use tui_pty::TuiPty;
+use crate::support::tui_pty::TuiPty;
 
 const COLS: u16 = 120;
 const ROWS: u16 = 40;

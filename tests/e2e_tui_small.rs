@@ -3,15 +3,16 @@
 //! independent headings asks before it captures, a stock teapot sketch on a real pty says that
 //! the other segments need the armcap firmware, and a replay's footer offers the replay keys.
 
-mod pty_support;
-mod tui_pty;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use tui_pty::TuiPty;
+use crate::support::pty;
+use crate::support::tui_pty::TuiPty;
 
 /// How long any one step may take (debug build, loaded machine).
 const WAIT: Duration = Duration::from_secs(40);
@@ -67,7 +68,7 @@ fn t_with_independent_headings_asks_first() {
 
 #[test]
 fn a_stock_teapot_sketch_says_the_other_segments_need_the_armcap_firmware() {
-    let (mut device, path, _keep) = pty_support::pty();
+    let (mut device, path, _keep) = pty::pty();
     let stop = Arc::new(AtomicBool::new(false));
     let writer = {
         let stop = Arc::clone(&stop);

@@ -2,14 +2,16 @@
 //! library's output), and a joint-angle export without calibration fails cleanly, leaving no
 //! file behind.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::path::Path;
 use std::process::Command;
 
 use armcap::engine::export::{ExportOptions, Format, export_session};
 use armcap::recording::session::Session;
+
+use crate::support::synthetic;
 
 fn export(dir: &Path, format: &str, out: &Path, extra: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_armcap"))
@@ -26,7 +28,7 @@ fn export(dir: &Path, format: &str, out: &Path, extra: &[&str]) -> std::process:
 fn same_session_same_bytes_and_clean_failure() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("s");
-    common::record_sim(&dir, 6.0, &[]);
+    synthetic::record_sim(&dir, 6.0, &[]);
     let cal = ["--calibrate", "tpose@1", "--calibrate", "npose@4"];
     let (a, b) = (tmp.path().join("a.bvh"), tmp.path().join("b.bvh"));
     for out in [&a, &b] {
@@ -69,7 +71,7 @@ fn a_session_from_before_solved_calibrations_were_recorded_is_re_solved_and_says
         pose: pose.into(),
         result: None,
     };
-    common::record_sim(&dir, 6.0, &[(1.0, cal("tpose")), (4.0, cal("npose"))]);
+    synthetic::record_sim(&dir, 6.0, &[(1.0, cal("tpose")), (4.0, cal("npose"))]);
     let out = tmp.path().join("old.csv");
     let r = export(&dir, "csv", &out, &[]);
     let stderr = String::from_utf8_lossy(&r.stderr);

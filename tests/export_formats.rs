@@ -3,8 +3,8 @@
 //! model's own joint map and the simulator's ground truth; the same session exports to the same
 //! bytes every time.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::calibration::{HeadingMode, Pose};
 use armcap::engine::export::{ExportOptions, Format, export_session};
@@ -12,6 +12,8 @@ use armcap::kinematics::{BodyModel, Side, earth_from_body, joint_angles, quat_fr
 use armcap::recording::osim::{COORDINATES, segments_at};
 use armcap::recording::session::{Session, SessionEvent};
 use armcap::sim::{SimSettings, Simulator};
+
+use crate::support::synthetic;
 
 /// Seconds recorded: T-pose (0–2 s), N-pose (3–5 s), then movement.
 const SECONDS: f64 = 9.0;
@@ -193,7 +195,7 @@ fn fixture() -> Fixture {
         pose: pose.into(),
         result: None,
     };
-    common::record_sim(
+    synthetic::record_sim(
         tmp.path(),
         SECONDS,
         &[(1.0, cal("tpose")), (4.0, cal("npose"))],
@@ -414,7 +416,7 @@ fn exports_are_byte_identical_across_runs_and_flags_match_recorded_calibration()
 #[test]
 fn joint_angle_formats_without_calibration_fail_clearly() {
     let tmp = tempfile::tempdir().expect("tmp");
-    common::record_sim(tmp.path(), 1.0, &[]);
+    synthetic::record_sim(tmp.path(), 1.0, &[]);
     let s = Session::open(tmp.path()).expect("open");
     for f in [Format::Csv, Format::Bvh, Format::Mot] {
         let e = export_session(&s, f, &ExportOptions::default()).expect_err("no calibration");

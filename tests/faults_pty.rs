@@ -9,7 +9,8 @@
 //! `tests/pty_headless.rs` and `tests/pty_acquisition.rs` already cover a random mix of faults
 //! and a replug behind a symlink; this file isolates each fault so a wrong count names its cause.
 
-mod pty_support;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -18,8 +19,9 @@ use std::time::{Duration, Instant};
 
 use armcap::protocol::frame::{self, RawSampleFrame};
 use armcap::protocol::{DeviceInfo, SensorInfo};
-use pty_support::{Rng, pty, write_chunked};
 use serde_json::Value;
+
+use crate::support::pty::{self, Rng, pty, write_chunked};
 
 /// Segment names of sensors 0, 1, 2 in the JSON report (default sensor map).
 const NAMES: [&str; 3] = ["torso", "upper_arm", "forearm"];
@@ -37,9 +39,7 @@ struct Monitor {
 
 impl Monitor {
     fn start(port: &str, protocol: &str) -> Monitor {
-        let guard = pty_support::FD_LOCK
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
+        let guard = pty::FD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         let mut child = Command::new(env!("CARGO_BIN_EXE_armcap"))
             .args([
                 "monitor",
@@ -501,7 +501,7 @@ fn unplug_mid_frame_and_replug_count_the_missed_samples_once() {
     let dir = tempfile::tempdir().expect("tempdir");
     let link = dir.path().join("ttyArmcap");
     let (mut master_a, path_a, keep_a) = pty();
-    pty_support::repoint(&link, &path_a);
+    pty::repoint(&link, &path_a);
     let mon = Monitor::start(link.to_str().expect("utf8 path"), "frame");
     let mut d = Device::new(900, 0, 1_000_000);
     d.hello();
@@ -524,7 +524,7 @@ fn unplug_mid_frame_and_replug_count_the_missed_samples_once() {
         }
     }
     let (mut master_b, path_b, _keep_b) = pty();
-    pty_support::repoint(&link, &path_b);
+    pty::repoint(&link, &path_b);
     mon.wait_connected();
     d.bytes.push(0);
     d.rounds(10);

@@ -4,7 +4,8 @@
 //! Rust encoders, and of Rust-made commands with the firmware's `CommandParser`. Must not touch
 //! the library: g++ is driven from here (see `firmware_util`); skipped loudly without g++.
 
-mod firmware_util;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::protocol::frame::{
     FrameDecoder, RawSampleFrame, Scales, encode_frame, encode_hello, encode_log, encode_sample,
@@ -15,6 +16,8 @@ use armcap::protocol::{
 };
 use std::collections::HashMap;
 use std::path::Path;
+
+use crate::support::firmware;
 
 const ENCODER: &[&str] = &["armcap_due/frame_encoder.cpp"];
 /// Frames the script skips on purpose (its `G` line); the decoder must count exactly these.
@@ -157,15 +160,15 @@ fn scales_of(s: &SensorInfo) -> Scales {
 
 /// Build the emitter, run its script, return (wire bytes, expectations).
 fn emitted() -> Option<(Vec<u8>, Vec<Expected>)> {
-    if !firmware_util::have_gxx() {
+    if !firmware::have_gxx() {
         return None;
     }
     let mut sources = vec!["host/emit_frames.cpp"];
     sources.extend_from_slice(ENCODER);
-    let exe = firmware_util::build("emit_frames", &sources, &[]);
+    let exe = firmware::build("emit_frames", &sources, &[]);
     let dir = tempfile::tempdir().expect("tempdir");
     let (wire, expect) = (dir.path().join("wire.bin"), dir.path().join("expect.txt"));
-    firmware_util::run(&exe, &[wire.as_path(), expect.as_path()]);
+    firmware::run(&exe, &[wire.as_path(), expect.as_path()]);
     let bytes = std::fs::read(&wire).expect("wire");
     let text = std::fs::read_to_string(&expect).expect("expectations");
     Some((bytes, parse_expectations(&text)))
@@ -345,16 +348,16 @@ fn command_stream() -> Vec<u8> {
 
 #[test]
 fn firmware_parses_commands_made_by_rust() {
-    if !firmware_util::have_gxx() {
+    if !firmware::have_gxx() {
         return;
     }
     let mut sources = vec!["host/parse_commands.cpp"];
     sources.extend_from_slice(ENCODER);
-    let exe = firmware_util::build("parse_commands", &sources, &[]);
+    let exe = firmware::build("parse_commands", &sources, &[]);
     let dir = tempfile::tempdir().expect("tempdir");
     let input = dir.path().join("commands.bin");
     std::fs::write(&input, command_stream()).expect("write");
-    let out = String::from_utf8(firmware_util::run(&exe, &[Path::new(&input)])).expect("utf8");
+    let out = String::from_utf8(firmware::run(&exe, &[Path::new(&input)])).expect("utf8");
     let lines: Vec<&str> = out.lines().collect();
     let want = [
         "HELLO_REQ",
@@ -371,10 +374,10 @@ fn firmware_parses_commands_made_by_rust() {
 
 #[test]
 fn cpp_encoder_unit_tests_pass() {
-    if !firmware_util::have_gxx() {
+    if !firmware::have_gxx() {
         return;
     }
-    let exe = firmware_util::build(
+    let exe = firmware::build(
         "test_encoder",
         &[
             "test/test_encoder.cpp",
@@ -383,6 +386,6 @@ fn cpp_encoder_unit_tests_pass() {
         ],
         &[],
     );
-    let out = String::from_utf8(firmware_util::run(&exe, &[])).expect("utf8");
+    let out = String::from_utf8(firmware::run(&exe, &[])).expect("utf8");
     assert!(out.contains(", 0 failures"), "{out}");
 }

@@ -5,12 +5,15 @@
 //! against fake GY-87 boards with faults, and its native-USB and programming-port bytes are
 //! decoded here. Must not touch the library; skipped loudly without g++.
 
-mod firmware_util;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::protocol::frame::{FrameDecoder, encode_frame, field, msg};
 use armcap::protocol::{Decoder, DeviceStatus, LinkStats, Message, Sample, SampleFlags};
 use std::collections::HashMap;
 use std::sync::OnceLock;
+
+use crate::support::firmware;
 
 const SOURCES: &[&str] = &[
     "armcap_due/frame_encoder.cpp",
@@ -79,10 +82,10 @@ fn commands() -> Vec<(u32, Vec<u8>)> {
 }
 
 fn run_sim() -> Option<SimRun> {
-    if !firmware_util::have_gxx() {
+    if !firmware::have_gxx() {
         return None;
     }
-    let exe = firmware_util::build(
+    let exe = firmware::build(
         "sim",
         SOURCES,
         &[
@@ -106,7 +109,7 @@ fn run_sim() -> Option<SimRun> {
         })
         .collect();
     std::fs::write(&cmd_file, lines.join("\n") + "\n").expect("commands");
-    firmware_util::run(&exe, &[dir.path(), cmd_file.as_path()]);
+    firmware::run(&exe, &[dir.path(), cmd_file.as_path()]);
     let read = |n: &str| std::fs::read(dir.path().join(n)).expect(n);
     let truth = String::from_utf8(read("truth.txt"))
         .expect("utf8")

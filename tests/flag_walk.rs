@@ -3,8 +3,8 @@
 //! either changes what comes out or is refused with a message. A flag added without a probe
 //! fails `every_flag_has_a_probe`.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::collections::BTreeSet;
 use std::io::Write as _;
@@ -17,6 +17,8 @@ use std::time::{Duration, Instant};
 use armcap::recording::session::SessionEvent;
 use clap::CommandFactory;
 use serde_json::Value;
+
+use crate::support::synthetic;
 
 /// Longest any one run may take on a loaded machine.
 const RUN_DEADLINE: Duration = Duration::from_secs(60);
@@ -47,7 +49,7 @@ fn fixture() -> &'static Fixture {
             pose: pose.into(),
             result: None,
         };
-        common::record_sim(&session, 6.0, &[(1.0, cal("tpose")), (4.0, cal("npose"))]);
+        synthetic::record_sim(&session, 6.0, &[(1.0, cal("tpose")), (4.0, cal("npose"))]);
         let s = armcap::recording::session::Session::open(&session).expect("session");
         let rows = s.samples().expect("samples");
         let mut q = String::from("t,sensor,qw,qx,qy,qz\n");

@@ -3,8 +3,8 @@
 //! public API, then angles and positions compared with an independent construction.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "kinematics_subject.rs"]
-mod subject;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::calibration::{
     Calibration, HeadingMode, Pose, Settings, capture_pose, solve_tpose, solve_tpose_npose,
@@ -13,7 +13,8 @@ use armcap::kinematics::{
     BodyModel, JointAngles, SegmentLengths, Side, forward, joint_angles, rotation_angle,
 };
 use glam::{DQuat, DVec3};
-use subject::{ArmPose, Rig, Rng, angle_diff_deg, positions, segments};
+
+use crate::support::subject::{self, ArmPose, Rig, Rng, angle_diff_deg, positions, segments};
 
 /// Samples per calibration window (±0.25 s at 100 Hz).
 const WINDOW_SAMPLES: usize = 51;

@@ -10,8 +10,8 @@
 //! Table for the docs: `cargo test --release --test kinematics_validation -- --ignored --nocapture`.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "kinematics_subject.rs"]
-mod subject;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::calibration::{
     Calibration, HeadingMode, Pose, Settings, average_orientation, capture_pose, solve_tpose_npose,
@@ -19,7 +19,8 @@ use armcap::calibration::{
 use armcap::heading::{ElbowHeading, ElbowInput, Settings as HeadingSettings};
 use armcap::kinematics::{BodyModel, Side, joint_angles};
 use glam::{DQuat, DVec3};
-use subject::{ArmPose, Rig, Rng, q14, segments};
+
+use crate::support::subject::{ArmPose, Rig, Rng, q14, segments};
 
 /// Realistic sensor model parameters.
 #[derive(Debug, Clone, Copy)]

@@ -4,13 +4,15 @@
 //! joint angles, compared with the truth along the paper's movement script; and what the
 //! correction does when the calibration changes (heading reset, undo, a new calibration).
 
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::config::Config;
 use armcap::heading::HeadingCorrection;
 use armcap::kinematics::{BodyModel, SegmentOrientations, joint_angles};
 use armcap::pipeline::CalibrationRequest;
-use common::Harness;
+
+use crate::support::harness::Harness;
 
 /// Per-sensor heading drift of the test subject, °/min (torso, upper arm, forearm): upper arm
 /// and forearm drift apart at 16 °/min.

@@ -1,13 +1,15 @@
 //! Guided magnetometer calibration through the real pipeline: the simulated subject turns its
 //! distorted sensors when cued, coverage grows, and the fit removes the distortion.
 
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::config::Config;
 use armcap::fusion::Mode;
 use armcap::pipeline::CalibrationRequest;
 use armcap::sim::EARTH_FIELD_UT;
-use common::Harness;
+
+use crate::support::harness::Harness;
 
 #[test]
 fn m_key_capture_calibrates_every_distorted_magnetometer() {

@@ -2,11 +2,13 @@
 //! decoder → board quaternions (independent DMP headings) → guided T+N calibration (following
 //! the subject cues) → joint angles, compared with the script's angles along the movements.
 
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::config::Config;
 use armcap::kinematics::Side;
-use common::Harness;
+
+use crate::support::harness::Harness;
 
 /// Largest angle error (degrees) over the movement script after calibration, for `side`.
 fn worst_error(side: Side) -> f64 {

@@ -3,15 +3,16 @@
 //! no OUT.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "kinematics_subject.rs"]
-mod subject;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use glam::DQuat;
-use subject::{ArmPose, Rig, Rng, angle_diff_deg, positions, segments};
+
+use crate::support::subject::{self, ArmPose, Rig, Rng, angle_diff_deg, positions, segments};
 
 const HEADER: &str = "t,shoulder_plane,shoulder_elevation,shoulder_rotation,elbow_flexion,\
 forearm_rotation,neck_x,neck_y,neck_z,shoulder_x,shoulder_y,shoulder_z,elbow_x,elbow_y,elbow_z,\

@@ -1,14 +1,16 @@
 //! End-to-end acquisition through real pseudo-terminals: fault accounting, no lost intact
 //! samples, and reconnect through a re-pointed symlink (as `/dev/serial/by-id/…` behaves).
 
-mod pty_support;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
 use armcap::acquisition::health::{HealthSettings, HealthTracker};
 use armcap::acquisition::{self, AcquisitionSettings, Event, LinkSnapshot, LinkState, PortSpec};
-use pty_support::{FaultStream, Ledger, Rng, pty, repoint, write_chunked};
+
+use crate::support::pty::{self, FaultStream, Ledger, Rng, pty, repoint, write_chunked};
 
 /// How long any one wait may take (debug build, loaded machine).
 const WAIT: Duration = Duration::from_secs(30);
@@ -75,7 +77,7 @@ fn check_counters(snap: &LinkSnapshot, seen: &Seen, want: &Ledger) {
         seen.samples, want.intact,
         "every intact sample exactly once, in order"
     );
-    for id in pty_support::SENSORS {
+    for id in pty::SENSORS {
         let h = seen.health.sensor(id, 0.0).expect("sensor seen");
         assert_eq!(h.samples, want.samples[&id], "samples of {id}");
         assert_eq!(

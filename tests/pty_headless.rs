@@ -1,15 +1,17 @@
 //! The real binary: `armcap monitor --headless --port <pty> [--duration S]`, fed a faulty stream
 //! through a pseudo-terminal; its JSON lines must carry exactly the injected counts.
 
-mod pty_support;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::Duration;
 
-use pty_support::{FaultStream, Ledger, Rng, pty, repoint, write_chunked};
 use serde_json::Value;
+
+use crate::support::pty::{self, FaultStream, Ledger, Rng, pty, repoint, write_chunked};
 
 /// How long any one wait may take (debug build, loaded machine).
 const WAIT: Duration = Duration::from_secs(30);
@@ -19,9 +21,7 @@ const DURATION_S: f64 = 6.0;
 
 /// Start the monitor on `port`; returns the child and a channel of its stderr lines.
 fn start(port: &str, protocol: &str, duration_s: Option<&str>) -> (Child, Receiver<String>) {
-    let guard = pty_support::FD_LOCK
-        .lock()
-        .unwrap_or_else(|e| e.into_inner());
+    let guard = pty::FD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let mut child = Command::new(env!("CARGO_BIN_EXE_armcap"))
         .args([
             "monitor",

@@ -3,11 +3,12 @@
 //! recording) and a board on a pty that streams only two of the three mapped sensors (a
 //! warning on stderr and in the JSON lines, per-sensor counts that show it).
 
-mod board_support;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::process::Command;
 
-use board_support::{Armcap, Board};
+use crate::support::board::{Armcap, Board, samples};
 
 fn record(args: &[&str], cwd: &std::path::Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_armcap"))
@@ -115,8 +116,7 @@ fn every_mapped_sensor_streaming_gives_no_warning() {
     board.start();
     // Past the grace period, every line is clean.
     let v = m.wait_report(|v| {
-        v["t"].as_f64() > Some(armcap::engine::ABSENT_AFTER_S + 1.0)
-            && board_support::samples(v) > 0
+        v["t"].as_f64() > Some(armcap::engine::ABSENT_AFTER_S + 1.0) && samples(v) > 0
     });
     assert_eq!(v["warnings"], serde_json::json!([]), "{v}");
     m.say("quit");

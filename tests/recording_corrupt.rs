@@ -2,18 +2,20 @@
 //! impossible chunk lengths, NaN rows in `samples.csv`. The reader never panics, says where the
 //! damage is, and still reads every intact chunk after it.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::recording::session::{
     RAW_FILE, RawChunk, SAMPLES_FILE, Session, SessionMeta, SessionWriter,
 };
 
+use crate::support::synthetic;
+
 /// A session with `n` chunks of real frame bytes (10–70 bytes each, 10 ms apart).
 fn session(dir: &std::path::Path, n: usize) -> Vec<RawChunk> {
     let mut w =
         SessionWriter::create(dir, &SessionMeta::new("test", "frame", 0.0)).expect("create");
-    let wire = common::stream(0, 40);
+    let wire = synthetic::stream(0, 40);
     let mut chunks = Vec::new();
     let mut at = 0;
     for k in 0..n {

@@ -4,10 +4,12 @@
 //! `events.jsonl` time (session time), and recordings started and stopped in quick succession
 //! each get their own directory.
 
-mod board_support;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
-use board_support::{Armcap, Board, FIRMWARE, samples};
 use serde_json::Value;
+
+use crate::support::board::{Armcap, Board, FIRMWARE, samples};
 
 fn meta(dir: &std::path::Path) -> Value {
     let text = std::fs::read_to_string(dir.join("meta.json")).expect("meta.json");

@@ -2,8 +2,8 @@
 //! (times included); a paced replay through the engine gives exactly the export's frames, and a
 //! seek lands where playing through would have.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::acquisition::ChunkDecoder;
 use armcap::config::Config;
@@ -12,11 +12,13 @@ use armcap::engine::replay::Replayer;
 use armcap::engine::{Engine, EngineOptions};
 use armcap::recording::session::{Session, decode_chunks};
 
+use crate::support::synthetic;
+
 /// Simulated seconds recorded.
 const SECONDS: usize = 3;
 
 fn record_sim(dir: &std::path::Path) {
-    common::record_sim(dir, SECONDS as f64, &[]);
+    synthetic::record_sim(dir, SECONDS as f64, &[]);
 }
 
 #[test]

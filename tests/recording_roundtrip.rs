@@ -1,13 +1,15 @@
 //! A session written from a synthetic live stream reads back identical, and its raw bytes replay
 //! through the real decoder into exactly the recorded samples.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::protocol::frame::FrameDecoder;
 use armcap::protocol::{Decoder, Message};
 use armcap::recording::session::{RawChunk, Session, SessionEvent, SessionMeta, TimedEvent};
 use armcap::recording::writer::{DEFAULT_QUEUE_RECORDS, Recorder};
+
+use crate::support::synthetic;
 
 /// Host time of the first chunk; the session starts here, so file times start near 0.
 const T0: f64 = 1234.5;
@@ -30,8 +32,8 @@ fn record(dir: &std::path::Path) -> Live {
         samples: Vec::new(),
         events: Vec::new(),
     };
-    let bytes = common::stream(0, 200);
-    for (i, c) in common::chunk(&bytes, 64, 7).into_iter().enumerate() {
+    let bytes = synthetic::stream(0, 200);
+    for (i, c) in synthetic::chunk(&bytes, 64, 7).into_iter().enumerate() {
         let t = T0 + i as f64 * 0.003_7;
         assert!(tx.raw(t, &c));
         dec.feed(&c, &mut msgs);

@@ -2,14 +2,16 @@
 //! chunks decoded into samples.csv), and what one submission costs the acquisition thread.
 //! Run: `cargo test --release --test recording_throughput -- --ignored --nocapture`
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::time::Instant;
 
 use armcap::acquisition::ChunkDecoder;
 use armcap::recording::session::{Session, SessionMeta};
 use armcap::recording::writer::Recorder;
+
+use crate::support::synthetic;
 
 /// Steps of three samples each (100 Hz × 3 sensors: this is 10 minutes of capture).
 const STEPS: u32 = 60_000;
@@ -21,7 +23,7 @@ const STEPS_PER_CHUNK: u32 = 1;
 fn recording_throughput() {
     let tmp = tempfile::tempdir().expect("tmp");
     let chunks: Vec<Vec<u8>> = (0..STEPS / STEPS_PER_CHUNK)
-        .map(|k| common::stream(k * STEPS_PER_CHUNK, STEPS_PER_CHUNK))
+        .map(|k| synthetic::stream(k * STEPS_PER_CHUNK, STEPS_PER_CHUNK))
         .collect();
     let wire_bytes: usize = chunks.iter().map(Vec::len).sum();
     let meta = SessionMeta::new("bench", "frame", 0.0);

@@ -1,8 +1,8 @@
 //! A session cut short anywhere (a crash mid-write) still opens without repair, and yields
 //! exactly the records that were complete.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::fs::OpenOptions;
 use std::path::Path;
@@ -12,6 +12,8 @@ use armcap::recording::session::{
     EVENTS_FILE, RAW_FILE, SAMPLES_FILE, Session, SessionEvent, SessionMeta, SessionWriter,
     TimedEvent,
 };
+
+use crate::support::synthetic;
 
 fn truncate(path: &Path, len: u64) {
     let f = OpenOptions::new().write(true).open(path).expect("open");
@@ -24,8 +26,8 @@ fn write_small_session(dir: &Path) -> (Vec<u64>, Vec<u64>, Vec<u64>) {
         .expect("meta")
         .len();
     let (mut raw_ends, mut sample_ends, mut event_ends) = (vec![8u64], vec![base], vec![0u64]);
-    let bytes = common::stream(0, 5);
-    for (i, c) in common::chunk(&bytes, 40, 3).iter().enumerate() {
+    let bytes = synthetic::stream(0, 5);
+    for (i, c) in synthetic::chunk(&bytes, 40, 3).iter().enumerate() {
         let n = w.write_raw(i as f64 * 0.01, c).expect("raw") as u64;
         raw_ends.push(raw_ends[i] + n);
         let s = Sample {

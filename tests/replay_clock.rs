@@ -4,14 +4,16 @@
 //! or counts one twice. The same through the real binary: a headless replay ends at the
 //! recording's end, its last `t` within the recording.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::config::Config;
 use armcap::engine::offline::recorded_timeline;
 use armcap::engine::replay::Replayer;
 use armcap::engine::{Engine, EngineOptions};
 use armcap::recording::session::{Session, SessionEvent};
+
+use crate::support::synthetic;
 
 /// Simulated seconds recorded.
 const SECONDS: f64 = 6.0;
@@ -27,7 +29,7 @@ fn recorded() -> (tempfile::TempDir, Session) {
             (t, SessionEvent::Marker { label })
         })
         .collect();
-    common::record_sim(tmp.path(), SECONDS, &events);
+    synthetic::record_sim(tmp.path(), SECONDS, &events);
     let s = Session::open(tmp.path()).expect("open");
     (tmp, s)
 }
@@ -167,7 +169,7 @@ fn no_seek_counts_a_sample_as_lost_or_twice() {
     let (mut r, mut e) = replay(&s);
     r.set_speed(4.0, 0.0);
     let mut wall = 0.0;
-    let mut rng = common::Lcg(5);
+    let mut rng = synthetic::Lcg(5);
     // Forward and backward seeks, relative and absolute, markers, past both ends.
     for k in 0..40 {
         wall += 0.037;

@@ -4,8 +4,8 @@
 //! in `samples.csv` overflowed the grid index); now each ends at once with its data exported
 //! and the damage named.
 
-#[path = "recording_common.rs"]
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -13,6 +13,8 @@ use std::time::{Duration, Instant};
 
 use armcap::protocol::Sample;
 use armcap::recording::session::{SessionMeta, SessionWriter};
+
+use crate::support::synthetic;
 
 /// How long one command may take on a damaged session (debug build, shared machine).
 const AT_ONCE: Duration = Duration::from_secs(60);
@@ -67,7 +69,7 @@ fn export(dir: &Path, out: &Path) -> (String, usize) {
 fn an_impossible_output_rate_in_the_events_is_ignored() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("s");
-    common::record_sim(&dir, 3.0, &[]);
+    synthetic::record_sim(&dir, 3.0, &[]);
     let out = tmp.path().join("o.sto");
     let (_, clean_rows) = export(&dir, &out);
     assert!(clean_rows > 150 && clean_rows < 300, "{clean_rows}");

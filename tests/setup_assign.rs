@@ -4,7 +4,8 @@
 //! torso" cues — learns the permutation, applies it on confirmation (the calibration that
 //! follows gives the true angles) and hands the subject profile out to be saved.
 
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::calibration::Cue;
 use armcap::config::Config;
@@ -13,7 +14,8 @@ use armcap::engine::EngineCommand;
 use armcap::engine::command::{AssignStep, Switch};
 use armcap::kinematics::{Segment, Side};
 use armcap::setup::AssignmentPhase;
-use common::Harness;
+
+use crate::support::harness::Harness;
 
 /// Simulated time allowed for the three assignment steps, s.
 const ASSIGNMENT_WITHIN_S: f64 = 30.0;

@@ -5,7 +5,8 @@
 //! named with its cause, and 200 correct set-ups (random seeds = mountings and headings,
 //! facings, sides, noise, calibration times) must never be flagged.
 
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::calibration::HeadingMode;
 use armcap::calibration::Phase;
@@ -15,6 +16,8 @@ use armcap::engine::EngineOptions;
 use armcap::engine::harness::SimHarness;
 use armcap::fusion::Mode;
 use armcap::kinematics::Side;
+
+use crate::support::harness::Harness;
 
 /// Simulated time allowed after a calibration for the motion check's verdict, s: the script
 /// bends the elbow within its 33 s loop.
@@ -167,7 +170,7 @@ fn the_screen_says_check_the_sensors_when_the_motion_finds_a_swap() {
         sensor_ids: [0, 2, 1],
         ..Setup::correct(3)
     };
-    let mut h = common::Harness::new(&setup.config());
+    let mut h = Harness::new(&setup.config());
     h.run_until(1.0);
     let done = h.calibrate();
     assert!(h.app.setup.overlay.is_none(), "nothing found yet");

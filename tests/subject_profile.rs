@@ -4,7 +4,8 @@
 //! recording carries the subject's name and the restored calibration (`calibrated`, origin
 //! `adopted` when it is restored during the recording).
 
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::config::Config;
 use armcap::config::subjects::{self, SubjectProfile};
@@ -14,7 +15,8 @@ use armcap::heading::HeadingCorrection;
 use armcap::kinematics::{Segment, Side};
 use armcap::pipeline::CalibrationRequest;
 use armcap::recording::session::{CalibrationOrigin, Session, SessionEvent};
-use common::Harness;
+
+use crate::support::harness::Harness;
 
 /// Unix time of the first session's start (any fixed value: time is injected).
 const UNIX0_S: f64 = 1.75e9;

@@ -7,11 +7,12 @@
 //! A panic in a worker thread (the acquisition thread running a simulator configured to crash,
 //! `simulator.faults.crash_after_s`) must also restore the terminal and exit non-zero.
 
-mod tui_pty;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use std::time::{Duration, Instant};
 
-use tui_pty::TuiPty;
+use crate::support::tui_pty::TuiPty;
 
 const COLS: u16 = 100;
 const ROWS: u16 = 30;

@@ -1,7 +1,8 @@
 //! Render tests: the monitor drawn by ratatui's TestBackend from the real pipeline fed by the
 //! simulator's wire bytes, with injected time (no sleeps). Snapshots are committed.
 
-mod common;
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
 
 use armcap::acquisition::{ChunkDecoder, Decoded, Event, LinkSnapshot, LinkState, TimedSample};
 use armcap::app::{App, RecordingView, View};
@@ -11,10 +12,11 @@ use armcap::keymap::{Action, HELP};
 use armcap::pipeline::CalibrationRequest;
 use armcap::protocol::{LinkStats, Protocol, decoder_for};
 use armcap::ui;
-use common::Harness;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::layout::Rect;
+
+use crate::support::harness::Harness;
 
 fn draw(app: &App, w: u16, h: u16) -> String {
     let mut t = Terminal::new(TestBackend::new(w, h)).expect("terminal");

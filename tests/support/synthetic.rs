@@ -1,8 +1,5 @@
-//! Shared helpers of the recording tests: a deterministic synthetic wire stream.
-//!
-//! Included by the `recording_*`/`export_*` tests with `#[path]`; as its own test target it has
-//! no tests.
-#![allow(dead_code)]
+//! A deterministic synthetic wire stream, and the built-in simulator recorded in-process: the
+//! sessions the recording, export and command-line tests work on.
 
 use armcap::protocol::frame::{RawSampleFrame, encode_sample};
 

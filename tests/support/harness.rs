@@ -1,7 +1,7 @@
 //! Test support: the library's in-process driver ([`SimHarness`]: the simulator's wire bytes
 //! through the real decoder into the session engine, on injected time) plus the TUI's view
-//! model refreshed from it, as the monitor does once per frame.
-#![allow(dead_code)]
+//! model refreshed from it, as the monitor does once per frame. `benches/render.rs` builds its
+//! frames with it too.
 
 use armcap::app::App;
 use armcap::config::Config;

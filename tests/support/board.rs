@@ -1,7 +1,6 @@
 //! Shared by the tests that run the real binary against a fake board: a device streaming frame
 //! protocol at its own pace on a pseudo-terminal (HELLO first, some or all sensors), and the
 //! binary as a child with its stdout (JSON lines), stderr (messages) and stdin (commands).
-#![allow(dead_code)]
 
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
@@ -15,9 +14,7 @@ use armcap::protocol::frame::{RawSampleFrame, encode_hello, encode_sample};
 use armcap::protocol::{DeviceInfo, SensorInfo};
 use serde_json::Value;
 
-#[path = "../pty_support/mod.rs"]
-mod pty_support;
-pub use pty_support::{FD_LOCK, pty};
+use super::pty::{FD_LOCK, pty};
 
 /// How long any one wait may take (debug build, shared machine).
 pub const WAIT: Duration = Duration::from_secs(60);

@@ -1,6 +1,5 @@
 //! Shared by the pseudo-terminal tests: a deterministic frame-protocol stream with injected
 //! faults and a ledger of exactly what each fault must do to the counters, plus pty helpers.
-#![allow(dead_code)]
 
 use std::collections::BTreeMap;
 use std::io::Write;

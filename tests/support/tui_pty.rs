@@ -1,7 +1,6 @@
 //! Test support: the real `armcap` binary in a real pseudo-terminal (portable-pty), its output
 //! parsed by a vt100 screen model, with helpers to type keys, wait for text and check that the
 //! terminal was restored on exit.
-#![allow(dead_code)]
 
 use std::io::{Read, Write};
 use std::sync::{Arc, Mutex};

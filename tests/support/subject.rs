@@ -1,8 +1,6 @@
 //! Synthetic subject for the truth tests: an independent construction of arm poses, the sensor
 //! model `q_i = K_i · G_s · M_i` and noise, written without the crate's kinematics helpers so
-//! that tests compare two implementations. Included by other test files via `#[path]`; on its
-//! own it is an (empty) test crate.
-#![allow(dead_code)]
+//! that tests compare two implementations.
 
 use std::f64::consts::FRAC_PI_2;
 
