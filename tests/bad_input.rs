@@ -4,6 +4,9 @@
 //! an OS error is printed once; a directory, a regular file or a FIFO given as the port is
 //! refused at once with one plain message.
 
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
+
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -11,12 +14,15 @@ use std::time::{Duration, Instant};
 use armcap::protocol::Sample;
 use armcap::recording::session::{SessionMeta, SessionWriter};
 
+use crate::support::pty;
+
 fn armcap(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args(args)
-        .env("ARMCAP_NO_USER_CONFIG", "1")
-        .output()
-        .expect("run armcap")
+    pty::output(
+        Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .args(args)
+            .env("ARMCAP_NO_USER_CONFIG", "1"),
+    )
+    .expect("run armcap")
 }
 
 fn stderr(o: &Output) -> String {
@@ -219,7 +225,7 @@ fn a_path_that_can_never_be_a_port_is_refused_at_once() {
     let file = tmp.path().join("regular");
     std::fs::write(&file, "not a port").expect("file");
     let fifo = tmp.path().join("fifo");
-    let made = Command::new("mkfifo").arg(&fifo).status().expect("mkfifo");
+    let made = pty::status(Command::new("mkfifo").arg(&fifo)).expect("mkfifo");
     assert!(made.success());
     let dir = tmp.path().to_path_buf();
     for (path, what) in [
@@ -276,11 +282,12 @@ fn a_character_device_that_is_not_a_terminal_is_not_retried() {
 #[test]
 fn the_tui_refuses_a_pipe_or_a_file_and_simulate_writes_to_a_pipe() {
     for term in ["xterm-256color", "dumb"] {
-        let o = Command::new(env!("CARGO_BIN_EXE_armcap"))
-            .args(["monitor", "--port", "sim", "--duration", "1"])
-            .env("TERM", term)
-            .output()
-            .expect("run");
+        let o = pty::output(
+            Command::new(env!("CARGO_BIN_EXE_armcap"))
+                .args(["monitor", "--port", "sim", "--duration", "1"])
+                .env("TERM", term),
+        )
+        .expect("run");
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "{term}: {err}");
         assert!(
@@ -306,14 +313,17 @@ fn the_tui_refuses_term_dumb_and_simulate_refuses_a_terminal() {
         (&["simulate", "--duration", "5"], "xterm-256color", "--pty"),
     ];
     for (args, term, want) in cases {
-        let pair = native_pty_system()
-            .openpty(PtySize {
-                rows: 24,
-                cols: 80,
-                pixel_width: 0,
-                pixel_height: 0,
-            })
-            .expect("pty");
+        let size = PtySize {
+            rows: 24,
+            cols: 80,
+            pixel_width: 0,
+            pixel_height: 0,
+        };
+        // Under the fd lock: openpty marks its fds close-on-exec only after making them.
+        let pair = {
+            let _fds = pty::lock_fds();
+            native_pty_system().openpty(size).expect("pty")
+        };
         let mut cmd = CommandBuilder::new(env!("CARGO_BIN_EXE_armcap"));
         cmd.args(args);
         cmd.env("TERM", term);
@@ -381,10 +391,7 @@ fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
         "{} export {d} -f sto --heading shared --from 0 -o - | head -n 2 >/dev/null; echo ${{PIPESTATUS[0]}}",
         env!("CARGO_BIN_EXE_armcap")
     );
-    let o = Command::new("bash")
-        .args(["-c", &sh])
-        .output()
-        .expect("bash");
+    let o = pty::output(Command::new("bash").args(["-c", &sh])).expect("bash");
     assert_eq!(
         String::from_utf8_lossy(&o.stdout).trim(),
         "0",
@@ -395,9 +402,7 @@ fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
     // A FIFO is written into, not replaced.
     let fifo = tmp.path().join("fifo");
     assert!(
-        Command::new("mkfifo")
-            .arg(&fifo)
-            .status()
+        pty::status(Command::new("mkfifo").arg(&fifo))
             .expect("mkfifo")
             .success()
     );
@@ -430,21 +435,19 @@ fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
     let o = out.to_str().expect("utf-8").to_owned();
     let kids: Vec<_> = (0..2)
         .map(|_| {
-            Command::new(env!("CARGO_BIN_EXE_armcap"))
-                .args([
-                    "export",
-                    d,
-                    "-f",
-                    "sto",
-                    "--heading",
-                    "shared",
-                    "--from",
-                    "0",
-                    "-o",
-                    &o,
-                ])
-                .spawn()
-                .expect("spawn")
+            pty::spawn(Command::new(env!("CARGO_BIN_EXE_armcap")).args([
+                "export",
+                d,
+                "-f",
+                "sto",
+                "--heading",
+                "shared",
+                "--from",
+                "0",
+                "-o",
+                &o,
+            ]))
+            .expect("spawn")
         })
         .collect();
     for mut k in kids {

@@ -14,13 +14,14 @@ use crate::support::pty;
 use crate::support::synthetic;
 
 fn armcap_in(cwd: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args(args)
-        .current_dir(cwd)
-        .env("XDG_CONFIG_HOME", cwd)
-        .env("XDG_DATA_HOME", cwd)
-        .output()
-        .expect("run armcap")
+    pty::output(
+        Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .args(args)
+            .current_dir(cwd)
+            .env("XDG_CONFIG_HOME", cwd)
+            .env("XDG_DATA_HOME", cwd),
+    )
+    .expect("run armcap")
 }
 
 fn stderr(o: &Output) -> String {

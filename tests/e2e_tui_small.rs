@@ -96,11 +96,12 @@ fn a_stock_teapot_sketch_says_the_other_segments_need_the_armcap_firmware() {
 fn a_replay_footer_offers_the_replay_keys() {
     let dir = tempfile::tempdir().expect("tempdir");
     let session = dir.path().join("s");
-    let recorded = std::process::Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args(["record", "--port", "sim", "--duration", "2", "-o"])
-        .arg(&session)
-        .output()
-        .expect("armcap record");
+    let recorded = pty::output(
+        std::process::Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .args(["record", "--port", "sim", "--duration", "2", "-o"])
+            .arg(&session),
+    )
+    .expect("armcap record");
     assert!(recorded.status.success(), "{recorded:?}");
     let replay = session.to_str().expect("utf-8 path");
     let tui = TuiPty::spawn(80, 24, &["--replay", replay], None);

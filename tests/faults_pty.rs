@@ -39,21 +39,20 @@ struct Monitor {
 
 impl Monitor {
     fn start(port: &str, protocol: &str) -> Monitor {
-        let guard = pty::FD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-        let mut child = Command::new(env!("CARGO_BIN_EXE_armcap"))
-            .args([
-                "monitor",
-                "--headless",
-                "--port",
-                port,
-                "--protocol",
-                protocol,
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("start armcap");
-        drop(guard);
+        let mut child = pty::spawn(
+            Command::new(env!("CARGO_BIN_EXE_armcap"))
+                .args([
+                    "monitor",
+                    "--headless",
+                    "--port",
+                    port,
+                    "--protocol",
+                    protocol,
+                ])
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped()),
+        )
+        .expect("start armcap");
         let (lines, stderr) = (channel(), channel());
         let out = child.stdout.take().expect("stdout");
         let err = child.stderr.take().expect("stderr");
@@ -120,7 +119,7 @@ impl Monitor {
             "the monitor died during the fault"
         );
         let pid = self.child.id().to_string();
-        let ok = Command::new("kill").args(["-TERM", &pid]).status();
+        let ok = pty::status(Command::new("kill").args(["-TERM", &pid]));
         assert!(ok.expect("kill").success());
         assert!(self.child.wait().expect("wait").success(), "clean exit");
         self.lines.iter().last().expect("a final line at exit")

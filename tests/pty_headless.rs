@@ -21,22 +21,21 @@ const DURATION_S: f64 = 6.0;
 
 /// Start the monitor on `port`; returns the child and a channel of its stderr lines.
 fn start(port: &str, protocol: &str, duration_s: Option<&str>) -> (Child, Receiver<String>) {
-    let guard = pty::FD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args([
-            "monitor",
-            "--headless",
-            "--port",
-            port,
-            "--protocol",
-            protocol,
-        ])
-        .args(duration_s.map(|d| ["--duration", d]).into_iter().flatten())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start armcap");
-    drop(guard);
+    let mut child = pty::spawn(
+        Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .args([
+                "monitor",
+                "--headless",
+                "--port",
+                port,
+                "--protocol",
+                protocol,
+            ])
+            .args(duration_s.map(|d| ["--duration", d]).into_iter().flatten())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    )
+    .expect("start armcap");
     let stderr = child.stderr.take().expect("stderr");
     let (tx, rx) = channel();
     std::thread::spawn(move || {
@@ -196,10 +195,7 @@ fn headless_monitor_counts_a_replug_behind_a_symlink() {
     write_chunked(&mut master_b, &part2, &mut Rng::new(2));
     wait_for_bytes(&stdout, device.ledger.bytes);
     let pid = child.id().to_string();
-    let killed = Command::new("kill")
-        .args(["-TERM", &pid])
-        .status()
-        .expect("kill");
+    let killed = pty::status(Command::new("kill").args(["-TERM", &pid])).expect("kill");
     assert!(killed.success());
     assert!(
         child.wait().expect("wait").success(),

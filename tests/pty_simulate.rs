@@ -1,6 +1,9 @@
 //! `armcap simulate --pty` serves the simulator on a real pseudo-terminal that the acquisition
 //! thread reads like a board: clean frames, three sensors at the requested rate.
 
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::sync::mpsc::channel;
@@ -9,6 +12,8 @@ use std::time::{Duration, Instant};
 use armcap::acquisition::health::HealthTracker;
 use armcap::acquisition::{self, AcquisitionSettings, Event, PortSpec};
 
+use crate::support::pty;
+
 /// Samples each sensor must deliver (1.5 s at the requested 50 Hz).
 const SAMPLES: u64 = 75;
 /// How long they may take (debug build, loaded machine); the simulator runs longer.
@@ -16,12 +21,13 @@ const WAIT: Duration = Duration::from_secs(60);
 
 #[test]
 fn simulate_pty_streams_clean_frames_at_the_requested_rate() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args(["simulate", "--pty", "--rate", "50", "--duration", "120"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start armcap simulate");
+    let mut child = pty::spawn(
+        Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .args(["simulate", "--pty", "--rate", "50", "--duration", "120"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    )
+    .expect("start armcap simulate");
     let mut first = String::new();
     BufReader::new(child.stdout.take().expect("stdout"))
         .read_line(&mut first)
@@ -53,7 +59,7 @@ fn simulate_pty_streams_clean_frames_at_the_requested_rate() {
     }
     assert!(handle.shutdown());
     let pid = child.id().to_string();
-    let _ = Command::new("kill").args(["-TERM", &pid]).status();
+    let _ = pty::status(Command::new("kill").args(["-TERM", &pid]));
     assert!(
         child.wait().expect("wait").success(),
         "SIGTERM is a clean exit"

@@ -3,6 +3,9 @@
 //! calibration completes against a separate simulator process, driven by the monitor's own
 //! live session (acquisition thread → engine, cues back as commands).
 
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::sync::mpsc::channel;
@@ -14,6 +17,8 @@ use armcap::engine::live::LiveSession;
 use armcap::engine::{Engine, EngineCommand, EngineOptions};
 use armcap::pipeline::CalibrationRequest;
 
+use crate::support::pty;
+
 /// How long the whole exchange may take on a loaded machine.
 const DEADLINE: Duration = Duration::from_secs(60);
 /// Simulator script time to wait before asking: 6 s in, the subject is flexing its shoulder, far
@@ -24,12 +29,13 @@ const PUMP: Duration = Duration::from_millis(50);
 
 #[test]
 fn guided_calibration_completes_through_a_pty_simulator() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args(["simulate", "--pty", "--duration", "120"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start armcap simulate");
+    let mut child = pty::spawn(
+        Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .args(["simulate", "--pty", "--duration", "120"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    )
+    .expect("start armcap simulate");
     let mut first = String::new();
     BufReader::new(child.stdout.take().expect("stdout"))
         .read_line(&mut first)
@@ -63,9 +69,7 @@ fn guided_calibration_completes_through_a_pty_simulator() {
         .calibration()
         .map(|c| c.calibration.clone());
     let (clean, _) = live.shutdown(Duration::from_millis(200));
-    let _ = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status();
+    let _ = pty::status(Command::new("kill").args(["-TERM", &child.id().to_string()]));
     let _ = child.wait();
     assert!(clean, "the acquisition thread ended cleanly");
     assert!(requested, "the stream reached the engine");

@@ -9,15 +9,17 @@ mod support;
 use std::process::Command;
 
 use crate::support::board::{Armcap, Board, samples};
+use crate::support::pty;
 
 fn record(args: &[&str], cwd: &std::path::Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .arg("record")
-        .args(args)
-        .current_dir(cwd)
-        .env("XDG_CONFIG_HOME", cwd)
-        .output()
-        .expect("run armcap")
+    pty::output(
+        Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .arg("record")
+            .args(args)
+            .current_dir(cwd)
+            .env("XDG_CONFIG_HOME", cwd),
+    )
+    .expect("run armcap")
 }
 
 #[test]

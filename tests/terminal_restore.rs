@@ -12,6 +12,7 @@ mod support;
 
 use std::time::{Duration, Instant};
 
+use crate::support::pty;
 use crate::support::tui_pty::TuiPty;
 
 const COLS: u16 = 100;
@@ -92,15 +93,16 @@ fn record_and_signal(signal: &str) {
     use armcap::recording::session::Session;
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("session");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args(["record", "--port", "sim", "-o"])
-        .arg(&dir)
-        .current_dir(tmp.path())
-        .env("XDG_CONFIG_HOME", tmp.path())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("spawn armcap record");
+    let mut child = pty::spawn(
+        std::process::Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .args(["record", "--port", "sim", "-o"])
+            .arg(&dir)
+            .current_dir(tmp.path())
+            .env("XDG_CONFIG_HOME", tmp.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null()),
+    )
+    .expect("spawn armcap record");
     // Signal once it has written for a while: rows on disk, not a guess at how long that takes.
     let start = Instant::now();
     let rows_before = loop {
@@ -117,9 +119,7 @@ fn record_and_signal(signal: &str) {
         std::thread::sleep(Duration::from_millis(50));
     };
     let pid = child.id().to_string();
-    let sent = std::process::Command::new("kill")
-        .args([&format!("-{signal}"), &pid])
-        .status()
+    let sent = pty::status(std::process::Command::new("kill").args([&format!("-{signal}"), &pid]))
         .expect("kill");
     assert!(sent.success());
     let start = Instant::now();

@@ -14,7 +14,7 @@ use armcap::protocol::frame::{RawSampleFrame, encode_hello, encode_sample};
 use armcap::protocol::{DeviceInfo, SensorInfo};
 use serde_json::Value;
 
-use super::pty::{FD_LOCK, pty};
+use super::pty::{self, pty};
 
 /// How long any one wait may take (debug build, shared machine).
 pub const WAIT: Duration = Duration::from_secs(60);
@@ -152,18 +152,17 @@ pub struct Armcap {
 impl Armcap {
     /// Start `armcap ARGS` in `cwd`.
     pub fn spawn(args: &[&str], cwd: &std::path::Path) -> Armcap {
-        let guard = FD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-        let mut child = Command::new(env!("CARGO_BIN_EXE_armcap"))
-            .args(args)
-            .current_dir(cwd)
-            .env("XDG_CONFIG_HOME", cwd)
-            .env("XDG_DATA_HOME", cwd)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("start armcap");
-        drop(guard);
+        let mut child = pty::spawn(
+            Command::new(env!("CARGO_BIN_EXE_armcap"))
+                .args(args)
+                .current_dir(cwd)
+                .env("XDG_CONFIG_HOME", cwd)
+                .env("XDG_DATA_HOME", cwd)
+                .stdin(Stdio::piped())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped()),
+        )
+        .expect("start armcap");
         let stdin = child.stdin.take();
         let (otx, orx) = channel();
         let stdout = child.stdout.take().expect("stdout");

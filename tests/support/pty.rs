@@ -3,6 +3,8 @@
 
 use std::collections::BTreeMap;
 use std::io::Write;
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::sync::{Mutex, MutexGuard};
 
 use serialport::SerialPort;
 use std::time::{Duration, Instant};
@@ -328,13 +330,41 @@ pub fn write_chunked(port: &mut serialport::TTYPort, bytes: &[u8], rng: &mut Rng
 }
 
 /// Held while creating ptys and while spawning children: `TTYPort::pair` opens its fds without
-/// close-on-exec, and a child that inherits a master keeps the "device" plugged in.
-pub static FD_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+/// close-on-exec (portable-pty's `openpty` sets the flag only after opening), and a child that
+/// inherits a master keeps the "device" plugged in; one that inherits a slave keeps the master
+/// from reaching end of file. Every test that shares a process with one making ptys starts its
+/// children through [`spawn`], [`output`] or [`status`].
+static FD_LOCK: Mutex<()> = Mutex::new(());
+
+/// Take [`FD_LOCK`] (a test that panicked while holding it left no fd half made).
+pub fn lock_fds() -> MutexGuard<'static, ()> {
+    FD_LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// `cmd.spawn()` under [`FD_LOCK`].
+pub fn spawn(cmd: &mut Command) -> std::io::Result<Child> {
+    let _fds = lock_fds();
+    cmd.spawn()
+}
+
+/// `cmd.output()` with the spawn under [`FD_LOCK`]: stdin null, stdout and stderr captured.
+pub fn output(cmd: &mut Command) -> std::io::Result<Output> {
+    let piped = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    spawn(piped)?.wait_with_output()
+}
+
+/// `cmd.status()` with the spawn under [`FD_LOCK`] (stdio inherited).
+pub fn status(cmd: &mut Command) -> std::io::Result<ExitStatus> {
+    spawn(cmd)?.wait()
+}
 
 /// A fresh pseudo-terminal pair: (device side, path the host opens, host-side handle to keep).
 /// Both handles are close-on-exec duplicates, so child processes do not inherit them.
 pub fn pty() -> (serialport::TTYPort, String, serialport::TTYPort) {
-    let _guard = FD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let _fds = lock_fds();
     let (master, slave) = serialport::TTYPort::pair().expect("pty pair");
     let path = slave.name().expect("slave path");
     let master = master.try_clone_native().expect("dup master");

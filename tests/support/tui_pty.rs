@@ -9,6 +9,8 @@ use std::time::{Duration, Instant};
 
 use portable_pty::{Child, CommandBuilder, ExitStatus, MasterPty, PtySize, native_pty_system};
 
+use super::pty;
+
 /// Pause between two looks at the screen or the process while waiting for something.
 const POLL: Duration = Duration::from_millis(20);
 
@@ -44,7 +46,11 @@ impl TuiPty {
             pixel_width: 0,
             pixel_height: 0,
         };
-        let pty = native_pty_system().openpty(size).expect("openpty");
+        // Under the fd lock: openpty marks its fds close-on-exec only after making them.
+        let pair = {
+            let _fds = pty::lock_fds();
+            native_pty_system().openpty(size).expect("openpty")
+        };
         let home = tempfile::tempdir().expect("tempdir");
         let mut cmd = CommandBuilder::new(env!("CARGO_BIN_EXE_armcap"));
         cmd.args(args);
@@ -57,10 +63,10 @@ impl TuiPty {
         cmd.env("XDG_CONFIG_HOME", home.path());
         cmd.env("TERM", "xterm-256color");
         cmd.cwd(home.path());
-        let child = pty.slave.spawn_command(cmd).expect("spawn armcap");
-        drop(pty.slave);
-        let mut reader = pty.master.try_clone_reader().expect("reader");
-        let writer = pty.master.take_writer().expect("writer");
+        let child = pair.slave.spawn_command(cmd).expect("spawn armcap");
+        drop(pair.slave);
+        let mut reader = pair.master.try_clone_reader().expect("reader");
+        let writer = pair.master.take_writer().expect("writer");
         let parser = Arc::new(Mutex::new(vt100::Parser::new(rows, cols, 0)));
         let sink = Arc::clone(&parser);
         let pump = std::thread::spawn(move || {
@@ -74,7 +80,7 @@ impl TuiPty {
         });
         TuiPty {
             child,
-            master: pty.master,
+            master: pair.master,
             writer,
             parser,
             pump,
@@ -127,10 +133,9 @@ impl TuiPty {
     /// Send a signal (`TERM`, `HUP`, …) with kill(1).
     pub fn signal(&self, signal: &str) {
         let pid = self.child.process_id().expect("pid").to_string();
-        let sent = std::process::Command::new("kill")
-            .args([&format!("-{signal}"), &pid])
-            .status()
-            .expect("kill");
+        let sent =
+            pty::status(std::process::Command::new("kill").args([&format!("-{signal}"), &pid]))
+                .expect("kill");
         assert!(sent.success(), "kill -{signal}");
     }
 
