@@ -4,11 +4,16 @@
 //! NaN before the calibration and finite after. Skips with a message without a Python that has
 //! pylsl (`ARMCAP_PYTHON`, else `python3`).
 
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
+
+use crate::support::lsl;
 
 /// Samples the inlet asks for (15 s at 100 Hz).
 const COUNT: usize = 1500;
@@ -31,8 +36,9 @@ fn the_monitor_serves_every_frame_to_a_reference_lsl_inlet() {
         eprintln!("skipping: no Python with pylsl (set ARMCAP_PYTHON to one that has it)");
         return;
     };
+    let _turn = lsl::resolving();
     let tmp = tempfile::tempdir().expect("tmp");
-    let name = format!("armcap-test-{}", std::process::id());
+    let name = format!("armcap-binary-{}", std::process::id());
     let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config.toml"))
         .expect("config");
     let cfg = base

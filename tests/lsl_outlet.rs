@@ -2,11 +2,16 @@
 //! `LSL:shortinfo` query and an `LSL:timedata` probe, TCP `LSL:fullinfo`, and a
 //! `LSL:streamfeed/110` feed (header, the two test patterns, then the pushed samples).
 
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
+
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{Ipv4Addr, TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
 
 use armcap::lsl::{LslOutlet, OutletSettings, Scope, mocap, wire};
+
+use crate::support::lsl;
 
 /// Generous deadline for each exchange.
 const DEADLINE: Duration = Duration::from_secs(30);
@@ -33,6 +38,7 @@ fn udp_exchange(to_port: u16, request: &[u8]) -> String {
 
 #[test]
 fn udp_service_port_answers_queries_and_clock_probes() {
+    let _turn = lsl::outlets_only();
     let name = format!("udp-{}", std::process::id());
     let o = outlet(&name);
     let service = o.ports().1;
@@ -62,6 +68,7 @@ fn connect(port: u16) -> TcpStream {
 
 #[test]
 fn full_info_carries_every_channel_label() {
+    let _turn = lsl::outlets_only();
     let o = outlet("fullinfo-test");
     let mut s = connect(o.ports().0);
     s.write_all(b"LSL:fullinfo\r\n").expect("request");
@@ -85,6 +92,7 @@ fn read_exact_n(r: &mut impl Read, n: usize) -> Vec<u8> {
 
 #[test]
 fn feed_opens_with_test_patterns_then_streams_the_pushed_samples() {
+    let _turn = lsl::outlets_only();
     let o = outlet("feed-test");
     let mut s = connect(o.ports().0);
     let request = format!(
@@ -135,6 +143,7 @@ fn feed_opens_with_test_patterns_then_streams_the_pushed_samples() {
 
 #[test]
 fn another_streams_uid_is_not_found() {
+    let _turn = lsl::outlets_only();
     let o = outlet("uid-test");
     let mut s = connect(o.ports().0);
     s.write_all(b"LSL:streamfeed/110 not-this-one\r\n\r\n")

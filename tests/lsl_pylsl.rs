@@ -10,6 +10,9 @@
 //! discovery); run that only inside a network namespace of its own, e.g.
 //! `unshare -rn sh -c 'ip link set lo up && ip route add 224.0.0.0/4 dev lo && cargo test …'`.
 
+#[allow(dead_code)] // shared by every test binary; this one uses part of it
+mod support;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -17,6 +20,8 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use armcap::lsl::{LslClock, LslOutlet, OutletSettings, Scope, local_clock, mocap};
+
+use crate::support::lsl;
 
 /// Samples pushed.
 const SAMPLES: usize = 600;
@@ -98,7 +103,8 @@ fn pylsl_resolves_reads_labels_and_receives_the_pushed_samples() {
         eprintln!("skipping: no Python with pylsl (set ARMCAP_PYTHON to one that has it)");
         return;
     };
-    let name = format!("armcap-test-{}", std::process::id());
+    let _turn = lsl::resolving();
+    let name = format!("armcap-pylsl-{}", std::process::id());
     let settings = OutletSettings {
         scope: scope(),
         ..OutletSettings::default()

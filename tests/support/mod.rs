@@ -4,6 +4,7 @@
 pub mod board;
 pub mod firmware;
 pub mod harness;
+pub mod lsl;
 pub mod pty;
 pub mod subject;
 pub mod synthetic;
