@@ -13,7 +13,7 @@
 //! - every decoded value of the binary protocols is finite; every sensor id fits the protocol.
 //!
 //! Budget: `ARMCAP_STRESS_CASES` cases per property (default [`DEFAULT_CASES`]). The stream
-//! builders here are independent of `tests/protocol_streams.rs`, which checks exact counts on
+//! builders here are independent of `protocol_streams.rs`, which checks exact counts on
 //! short streams; this file favours long, heavily damaged ones.
 
 use armcap::protocol::frame::{self, RawSampleFrame};
