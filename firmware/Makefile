@@ -1,5 +1,5 @@
 # Host builds of the firmware (no board needed). `make test` runs the C++ unit tests;
-# `cargo test --test firmware_crosslang` runs them too, plus the Rust cross-checks.
+# `cargo test --test firmware firmware_crosslang` runs them too, plus the Rust cross-checks.
 CXX ?= g++
 CXXFLAGS ?= -std=c++11 -Wall -Wextra -Werror -O1
 BUILD ?= build

@@ -5,9 +5,6 @@
 //! against fake GY-87 boards with faults, and its native-USB and programming-port bytes are
 //! decoded here. Must not touch the library; skipped loudly without g++.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::protocol::frame::{FrameDecoder, encode_frame, field, msg};
 use armcap::protocol::{Decoder, DeviceStatus, LinkStats, Message, Sample, SampleFlags};
 use std::collections::HashMap;

@@ -2,10 +2,7 @@
 //!
 //! Owns the comparison of `firmware/host/emit_frames.cpp` output with `FrameDecoder` and the
 //! Rust encoders, and of Rust-made commands with the firmware's `CommandParser`. Must not touch
-//! the library: g++ is driven from here (see `firmware_util`); skipped loudly without g++.
-
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
+//! the library: g++ is driven from here (see `support::firmware`); skipped loudly without g++.
 
 use armcap::protocol::frame::{
     FrameDecoder, RawSampleFrame, Scales, encode_frame, encode_hello, encode_log, encode_sample,
