@@ -1,9 +1,6 @@
 //! Render tests: the monitor drawn by ratatui's TestBackend from the real pipeline fed by the
 //! simulator's wire bytes, with injected time (no sleeps). Snapshots are committed.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::acquisition::{ChunkDecoder, Decoded, Event, LinkSnapshot, LinkState, TimedSample};
 use armcap::app::{App, RecordingView, View};
 use armcap::config::{Config, SensorConfig};
