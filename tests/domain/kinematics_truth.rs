@@ -3,9 +3,6 @@
 //! public API, then angles and positions compared with an independent construction.
 #![allow(clippy::needless_range_loop)]
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::calibration::{
     Calibration, HeadingMode, Pose, Settings, capture_pose, solve_tpose, solve_tpose_npose,
 };

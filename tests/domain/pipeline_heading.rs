@@ -4,9 +4,6 @@
 //! joint angles, compared with the truth along the paper's movement script; and what the
 //! correction does when the calibration changes (heading reset, undo, a new calibration).
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::config::Config;
 use armcap::heading::HeadingCorrection;
 use armcap::kinematics::{BodyModel, SegmentOrientations, joint_angles};

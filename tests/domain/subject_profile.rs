@@ -4,9 +4,6 @@
 //! recording carries the subject's name and the restored calibration (`calibrated`, origin
 //! `adopted` when it is restored during the recording).
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::config::Config;
 use armcap::config::subjects::{self, SubjectProfile};
 use armcap::engine::EngineCommand;

@@ -4,8 +4,10 @@
 //!
 //! - `soak_short` (default test set): [`SHORT_S`] simulated seconds, ~2 s in debug.
 //! - `soak_long` (ignored): `ARMCAP_SOAK_S` simulated seconds (default 3600). Run with
-//!   `cargo test --release --test soak -- --ignored --nocapture`; `ARMCAP_SOAK_RECORD=0` leaves
-//!   the recording out (it writes ~150 MB per simulated hour to a temp dir, removed after).
+//!   `cargo test --release --test domain soak -- --ignored --nocapture` (the filter matters:
+//!   VmRSS is the whole test process's, so nothing else may run beside it);
+//!   `ARMCAP_SOAK_RECORD=0` leaves the recording out (it writes ~150 MB per simulated hour to a
+//!   temp dir, removed after).
 //!
 //! Torso uses the board quaternion, upper arm host 9-axis fusion, forearm host 6-axis fusion,
 //! so both fusion paths run. The subject is calibrated (guided T-pose + N-pose, following the
@@ -239,7 +241,7 @@ fn soak_short() {
 }
 
 #[test]
-#[ignore = "long: cargo test --release --test soak -- --ignored --nocapture"]
+#[ignore = "long: cargo test --release --test domain soak -- --ignored --nocapture"]
 fn soak_long() {
     let duration_s = std::env::var("ARMCAP_SOAK_S")
         .ok()

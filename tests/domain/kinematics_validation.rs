@@ -7,11 +7,9 @@
 //! linear yaw drift, per-axis Gaussian orientation noise, Q14 quantisation; the bench's own
 //! rotation axis misaligned from the calibrated body axes by a couple of degrees.
 //!
-//! Table for the docs: `cargo test --release --test kinematics_validation -- --ignored --nocapture`.
+//! Table for the docs:
+//! `cargo test --release --test domain kinematics_validation -- --ignored --nocapture`.
 #![allow(clippy::needless_range_loop)]
-
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
 
 use armcap::calibration::{
     Calibration, HeadingMode, Pose, Settings, average_orientation, capture_pose, solve_tpose_npose,

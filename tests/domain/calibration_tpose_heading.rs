@@ -3,9 +3,6 @@
 //! its own heading (board DMP), and within a few degrees when the headings are shared (host
 //! 9-axis fusion). The numbers back the README's advice on `t`.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::calibration::HeadingMode;
 use armcap::config::Config;
 use armcap::fusion::Mode;

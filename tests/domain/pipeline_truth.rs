@@ -2,9 +2,6 @@
 //! decoder → board quaternions (independent DMP headings) → guided T+N calibration (following
 //! the subject cues) → joint angles, compared with the script's angles along the movements.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::config::Config;
 use armcap::kinematics::Side;
 

@@ -4,9 +4,6 @@
 //! torso" cues — learns the permutation, applies it on confirmation (the calibration that
 //! follows gives the true angles) and hands the subject profile out to be saved.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::calibration::Cue;
 use armcap::config::Config;
 use armcap::config::subjects::SubjectProfile;

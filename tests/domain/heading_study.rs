@@ -6,8 +6,8 @@
 //! the heading filter → `joint_angles`, and is scored against `joint_angles` of the true
 //! segments after the first minute (for the short sessions, after 30 s).
 //!
-//! Fast tests run 2-minute sessions. The study: `cargo test --release --test heading_study --
-//! --ignored --nocapture` (20 ten-minute sessions). With `ARMCAP_HEADING_CSV=DIR` it also
+//! Fast tests run 2-minute sessions. The study: `cargo test --release --test domain heading_study
+//! -- --ignored --nocapture` (20 ten-minute sessions). With `ARMCAP_HEADING_CSV=DIR` it also
 //! writes one CSV per session for `scripts/heading_qmt.py` (the comparison with qmt).
 
 use std::fmt::Write as _;

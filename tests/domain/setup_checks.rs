@@ -5,9 +5,6 @@
 //! named with its cause, and 200 correct set-ups (random seeds = mountings and headings,
 //! facings, sides, noise, calibration times) must never be flagged.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::calibration::HeadingMode;
 use armcap::calibration::Phase;
 use armcap::calibration::plausibility::{SetupFault, SideVerdict, SwapVerdict};

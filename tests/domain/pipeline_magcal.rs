@@ -1,9 +1,6 @@
 //! Guided magnetometer calibration through the real pipeline: the simulated subject turns its
 //! distorted sensors when cued, coverage grows, and the fit removes the distortion.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::config::Config;
 use armcap::fusion::Mode;
 use armcap::pipeline::CalibrationRequest;
