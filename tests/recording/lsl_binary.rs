@@ -4,9 +4,6 @@
 //! NaN before the calibration and finite after. Skips with a message without a Python that has
 //! pylsl (`ARMCAP_PYTHON`, else `python3`).
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -1,9 +1,6 @@
 //! Recording throughput: how fast the writer thread stores a full-rate 9-axis stream (raw
 //! chunks decoded into samples.csv), and what one submission costs the acquisition thread.
-//! Run: `cargo test --release --test recording_throughput -- --ignored --nocapture`
-
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
+//! Run: `cargo test --release --test recording recording_throughput -- --ignored --nocapture`
 
 use std::time::Instant;
 

@@ -3,9 +3,6 @@
 //! model's own joint map and the simulator's ground truth; the same session exports to the same
 //! bytes every time.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::calibration::{HeadingMode, Pose};
 use armcap::engine::export::{ExportOptions, Format, export_session};
 use armcap::kinematics::{BodyModel, Side, earth_from_body, joint_angles, quat_from_wxyz};

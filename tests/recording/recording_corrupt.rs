@@ -2,9 +2,6 @@
 //! impossible chunk lengths, NaN rows in `samples.csv`. The reader never panics, says where the
 //! damage is, and still reads every intact chunk after it.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::recording::session::{
     RAW_FILE, RawChunk, SAMPLES_FILE, Session, SessionMeta, SessionWriter,
 };

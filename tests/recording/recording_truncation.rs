@@ -1,9 +1,6 @@
 //! A session cut short anywhere (a crash mid-write) still opens without repair, and yields
 //! exactly the records that were complete.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::fs::OpenOptions;
 use std::path::Path;
 

@@ -4,9 +4,6 @@
 //! or counts one twice. The same through the real binary: a headless replay ends at the
 //! recording's end, its last `t` within the recording.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::config::Config;
 use armcap::engine::offline::recorded_timeline;
 use armcap::engine::replay::Replayer;

@@ -2,9 +2,6 @@
 //! library's output), and a joint-angle export without calibration fails cleanly, leaving no
 //! file behind.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::path::Path;
 use std::process::Command;
 

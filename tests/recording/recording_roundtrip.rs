@@ -1,9 +1,6 @@
 //! A session written from a synthetic live stream reads back identical, and its raw bytes replay
 //! through the real decoder into exactly the recorded samples.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::protocol::frame::FrameDecoder;
 use armcap::protocol::{Decoder, Message};
 use armcap::recording::session::{RawChunk, Session, SessionEvent, SessionMeta, TimedEvent};

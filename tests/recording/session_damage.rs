@@ -4,9 +4,6 @@
 //! in `samples.csv` overflowed the grid index); now each ends at once with its data exported
 //! and the damage named.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};

@@ -2,9 +2,6 @@
 //! `LSL:shortinfo` query and an `LSL:timedata` probe, TCP `LSL:fullinfo`, and a
 //! `LSL:streamfeed/110` feed (header, the two test patterns, then the pushed samples).
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{Ipv4Addr, TcpStream, UdpSocket};
 use std::time::{Duration, Instant};

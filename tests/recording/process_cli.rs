@@ -3,9 +3,6 @@
 //! no OUT.
 #![allow(clippy::needless_range_loop)]
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

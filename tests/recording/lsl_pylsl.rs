@@ -8,10 +8,8 @@
 //! `lsl_api.cfg` with `ResolveScope = machine`, so nothing leaves the loopback interface. With
 //! `ARMCAP_LSL_TEST_SCOPE=site` both use LSL's default `site` scope (multicast and broadcast
 //! discovery); run that only inside a network namespace of its own, e.g.
-//! `unshare -rn sh -c 'ip link set lo up && ip route add 224.0.0.0/4 dev lo && cargo test …'`.
-
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
+//! `unshare -rn sh -c 'ip link set lo up && ip route add 224.0.0.0/4 dev lo && cargo test --test
+//! recording lsl_pylsl'`.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};

@@ -2,9 +2,6 @@
 //! (times included); a paced replay through the engine gives exactly the export's frames, and a
 //! seek lands where playing through would have.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use armcap::acquisition::ChunkDecoder;
 use armcap::config::Config;
 use armcap::engine::offline::{OfflineOptions, recorded_timeline, run_session};

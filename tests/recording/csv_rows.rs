@@ -10,9 +10,6 @@
 //! - `fuse` reads armcap's `samples.csv` and session directories, and `--mode 6d` needs no
 //!   magnetometer columns.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
