@@ -3,9 +3,6 @@
 //! either changes what comes out or is refused with a message. A flag added without a probe
 //! fails `every_flag_has_a_probe`.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::collections::BTreeSet;
 use std::io::Write as _;
 use std::net::UdpSocket;
