@@ -1,9 +1,6 @@
 //! End-to-end acquisition through real pseudo-terminals: fault accounting, no lost intact
 //! samples, and reconnect through a re-pointed symlink (as `/dev/serial/by-id/…` behaves).
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
@@ -227,7 +224,7 @@ fn unplug_and_replug_at_the_same_symlink_resumes_counting() {
 }
 
 /// Throughput of the whole path (pty → thread → decoder → channel). Run with:
-/// `cargo test --release --test pty_acquisition -- --ignored --nocapture throughput`
+/// `cargo test --release --test pty throughput -- --ignored --nocapture`
 #[test]
 #[ignore = "measurement; run in --release"]
 fn throughput_through_a_pty() {

@@ -4,9 +4,6 @@
 //! an OS error is printed once; a directory, a regular file or a FIFO given as the port is
 //! refused at once with one plain message.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};

@@ -1,4 +1,4 @@
-//! The TUI binary in a real pseudo-terminal (portable-pty + vt100, as in `tests/e2e_tui.rs`):
+//! The TUI binary in a real pseudo-terminal (portable-pty + vt100, as in `e2e_tui.rs`):
 //! once it is drawing (alternate screen on, cursor hidden), SIGTERM or SIGHUP must leave the
 //! terminal restored — main screen, cursor visible — and exit with status 1 ("stopped by …"
 //! on stderr, which the pty shows), quickly and without a panic message. `armcap record` stopped
@@ -6,9 +6,6 @@
 //!
 //! A panic in a worker thread (the acquisition thread running a simulator configured to crash,
 //! `simulator.faults.crash_after_s`) must also restore the terminal and exit non-zero.
-
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
 
 use std::time::{Duration, Instant};
 

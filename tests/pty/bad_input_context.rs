@@ -4,9 +4,6 @@
 //! sets a port but no source kind (which would run the simulator). `--side` and `--heading`
 //! with `--replay` are honoured, as `export` takes them.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::path::Path;
 use std::process::{Command, Output};
 

@@ -1,9 +1,6 @@
 //! The real binary: `armcap monitor --headless --port <pty> [--duration S]`, fed a faulty stream
 //! through a pseudo-terminal; its JSON lines must carry exactly the injected counts.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};

@@ -1,9 +1,6 @@
 //! `armcap simulate --pty` serves the simulator on a real pseudo-terminal that the acquisition
 //! thread reads like a board: clean frames, three sensors at the requested rate.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::sync::mpsc::channel;

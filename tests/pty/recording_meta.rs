@@ -4,9 +4,6 @@
 //! `events.jsonl` time (session time), and recordings started and stopped in quick succession
 //! each get their own directory.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use serde_json::Value;
 
 use crate::support::board::{Armcap, Board, FIRMWARE, samples};

@@ -3,9 +3,6 @@
 //! calibration completes against a separate simulator process, driven by the monitor's own
 //! live session (acquisition thread → engine, cues back as commands).
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::sync::mpsc::channel;

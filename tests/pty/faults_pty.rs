@@ -6,11 +6,8 @@
 //! board reboot, unplug mid-frame and replug — then clean traffic, and asserts the exact
 //! counters, that the process is still up (it answers SIGTERM with a clean exit and a final
 //! line) and that it recovered (the clean traffic after the fault is all counted).
-//! `tests/pty_headless.rs` and `tests/pty_acquisition.rs` already cover a random mix of faults
+//! `pty_headless.rs` and `pty_acquisition.rs` already cover a random mix of faults
 //! and a replug behind a symlink; this file isolates each fault so a wrong count names its cause.
-
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};

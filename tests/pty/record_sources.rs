@@ -3,9 +3,6 @@
 //! recording) and a board on a pty that streams only two of the three mapped sensors (a
 //! warning on stderr and in the JSON lines, per-sensor counts that show it).
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::process::Command;
 
 use crate::support::board::{Armcap, Board, samples};

@@ -2,9 +2,6 @@
 //! the guided calibration to finish, freeze the display, compare the joint angles on screen with
 //! the simulator's truth shown beside them, quit with `q`, and check the terminal was restored.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::time::Duration;
 
 use crate::support::tui_pty::TuiPty;

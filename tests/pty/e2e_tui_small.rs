@@ -3,9 +3,6 @@
 //! independent headings asks before it captures, a stock teapot sketch on a real pty says that
 //! the other segments need the armcap firmware, and a replay's footer offers the replay keys.
 
-#[allow(dead_code)] // shared by every test binary; this one uses part of it
-mod support;
-
 use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
