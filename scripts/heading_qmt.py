@@ -3,7 +3,7 @@
 
 The sessions come from the Rust study, which writes one CSV per simulated ten-minute session:
 
-    ARMCAP_HEADING_CSV=DIR cargo test --release --test heading_study -- --ignored --nocapture
+    ARMCAP_HEADING_CSV=DIR cargo test --release --test domain heading_study -- --ignored --nocapture
     python scripts/heading_qmt.py DIR
 
 Every CSV holds, per frame after the calibration poses, the calibrated segment orientations
