@@ -3,37 +3,53 @@
 CXX ?= g++
 CXXFLAGS ?= -std=c++11 -Wall -Wextra -Werror -O1
 BUILD ?= build
+COMMON = common
 SKETCH = armcap_due
-CORE = $(SKETCH)/frame_encoder.cpp $(SKETCH)/out_queue.cpp
-FIRMWARE = $(CORE) $(SKETCH)/i2c_bus.cpp $(SKETCH)/mag.cpp $(SKETCH)/imu.cpp $(SKETCH)/firmware.cpp
+CORE = $(COMMON)/frame_encoder.cpp $(COMMON)/out_queue.cpp
+SENSORS = $(COMMON)/i2c_bus.cpp $(COMMON)/mag.cpp $(COMMON)/imu.cpp $(COMMON)/firmware.cpp
+FIRMWARE = $(CORE) $(SENSORS)
 STANDINS = host/host_core.cpp host/fake_i2c.cpp host/MPU6050_6Axis_MotionApps20.cpp
+HEADERS = $(COMMON)/*.h host/*.h $(SKETCH)/*.h
+# The sketch sees the shared library and the host stand-ins, as the Arduino builder would.
+HOST_INCLUDES = -Ihost -I$(COMMON) -I$(SKETCH)
 
-.PHONY: all test sim clean
-all: test $(BUILD)/emit_frames $(BUILD)/parse_commands $(BUILD)/sim
+.PHONY: all test sim sim5 clean
+all: test $(BUILD)/emit_frames $(BUILD)/parse_commands $(BUILD)/sim $(BUILD)/sim5
 
 $(BUILD):
 	mkdir -p $(BUILD)
 
-$(BUILD)/test_encoder: test/test_encoder.cpp $(CORE) $(SKETCH)/*.h | $(BUILD)
+$(BUILD)/test_encoder: test/test_encoder.cpp $(CORE) $(HEADERS) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -o $@ test/test_encoder.cpp $(CORE)
 
-$(BUILD)/emit_frames: host/emit_frames.cpp $(CORE) | $(BUILD)
+$(BUILD)/emit_frames: host/emit_frames.cpp $(CORE) $(HEADERS) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -o $@ host/emit_frames.cpp $(CORE)
 
-$(BUILD)/parse_commands: host/parse_commands.cpp $(CORE) | $(BUILD)
+$(BUILD)/parse_commands: host/parse_commands.cpp $(CORE) $(HEADERS) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -o $@ host/parse_commands.cpp $(CORE)
 
 # The whole sketch (the .ino as C++, as the Arduino builder does) against the host stand-ins.
-$(BUILD)/sim: $(SKETCH)/armcap_due.ino $(FIRMWARE) $(STANDINS) host/sim_main.cpp host/*.h $(SKETCH)/*.h | $(BUILD)
-	$(CXX) $(CXXFLAGS) -Ihost -include Arduino.h -x c++ $(SKETCH)/armcap_due.ino -x none \
+$(BUILD)/sim: $(SKETCH)/armcap_due.ino $(FIRMWARE) $(STANDINS) host/sim_main.cpp $(HEADERS) | $(BUILD)
+	$(CXX) $(CXXFLAGS) $(HOST_INCLUDES) -include Arduino.h -x c++ $(SKETCH)/armcap_due.ino -x none \
 		$(FIRMWARE) $(STANDINS) host/sim_main.cpp -o $@
 
-# Simulated 17 s run; writes usb.bin, uart.bin, truth.txt into $(BUILD)/sim-out.
+# The same sketch built with the five-sensor table (both arms).
+$(BUILD)/sim5: $(SKETCH)/armcap_due.ino $(FIRMWARE) $(STANDINS) host/sim_main.cpp $(HEADERS) | $(BUILD)
+	$(CXX) $(CXXFLAGS) -DARMCAP_SENSORS=5 $(HOST_INCLUDES) -include Arduino.h -x c++ \
+		$(SKETCH)/armcap_due.ino -x none $(FIRMWARE) $(STANDINS) host/sim_main.cpp -o $@
+
+# Simulated 17 s runs; write usb.bin, uart.bin, truth.txt into $(BUILD)/sim-out (sim5-out).
 sim: $(BUILD)/sim
 	mkdir -p $(BUILD)/sim-out
 	: > $(BUILD)/sim-out/commands.txt
 	$(BUILD)/sim $(BUILD)/sim-out $(BUILD)/sim-out/commands.txt
 	cat $(BUILD)/sim-out/truth.txt
+
+sim5: $(BUILD)/sim5
+	mkdir -p $(BUILD)/sim5-out
+	: > $(BUILD)/sim5-out/commands.txt
+	$(BUILD)/sim5 $(BUILD)/sim5-out $(BUILD)/sim5-out/commands.txt
+	cat $(BUILD)/sim5-out/truth.txt
 
 test: $(BUILD)/test_encoder
 	$(BUILD)/test_encoder

@@ -16,7 +16,7 @@ use armcap::protocol::{
 use std::collections::HashMap;
 use std::path::Path;
 
-const ENCODER: &[&str] = &["armcap_due/frame_encoder.cpp"];
+const ENCODER: &[&str] = &["common/frame_encoder.cpp"];
 /// Frames the script skips on purpose (its `G` line); the decoder must count exactly these.
 const SCRIPTED_GAP: u64 = 3;
 
@@ -378,8 +378,8 @@ fn cpp_encoder_unit_tests_pass() {
         "test_encoder",
         &[
             "test/test_encoder.cpp",
-            "armcap_due/frame_encoder.cpp",
-            "armcap_due/out_queue.cpp",
+            "common/frame_encoder.cpp",
+            "common/out_queue.cpp",
         ],
         &[],
     );

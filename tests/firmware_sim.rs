@@ -13,12 +13,12 @@ use std::collections::HashMap;
 use std::sync::OnceLock;
 
 const SOURCES: &[&str] = &[
-    "armcap_due/frame_encoder.cpp",
-    "armcap_due/out_queue.cpp",
-    "armcap_due/i2c_bus.cpp",
-    "armcap_due/mag.cpp",
-    "armcap_due/imu.cpp",
-    "armcap_due/firmware.cpp",
+    "common/frame_encoder.cpp",
+    "common/out_queue.cpp",
+    "common/i2c_bus.cpp",
+    "common/mag.cpp",
+    "common/imu.cpp",
+    "common/firmware.cpp",
     "host/host_core.cpp",
     "host/fake_i2c.cpp",
     "host/MPU6050_6Axis_MotionApps20.cpp",
@@ -78,27 +78,29 @@ fn commands() -> Vec<(u32, Vec<u8>)> {
     ]
 }
 
-fn run_sim() -> Option<SimRun> {
+/// Build the sketch (with `defines`, e.g. the five-sensor table) as `name` and run it with the
+/// host `commands`.
+fn run_sim(name: &str, defines: &[&str], commands: &[(u32, Vec<u8>)]) -> Option<SimRun> {
     if !firmware_util::have_gxx() {
         return None;
     }
-    let exe = firmware_util::build(
-        "sim",
-        SOURCES,
-        &[
-            "-Ihost",
-            "-include",
-            "Arduino.h",
-            "-x",
-            "c++",
-            "armcap_due/armcap_due.ino",
-            "-x",
-            "none",
-        ],
-    );
+    let mut flags = defines.to_vec();
+    flags.extend_from_slice(&[
+        "-Ihost",
+        "-Icommon",
+        "-Iarmcap_due",
+        "-include",
+        "Arduino.h",
+        "-x",
+        "c++",
+        "armcap_due/armcap_due.ino",
+        "-x",
+        "none",
+    ]);
+    let exe = firmware_util::build(name, SOURCES, &flags);
     let dir = tempfile::tempdir().expect("tempdir");
     let cmd_file = dir.path().join("commands.txt");
-    let lines: Vec<String> = commands()
+    let lines: Vec<String> = commands
         .iter()
         .map(|(t, b)| {
             let hex: Vec<String> = b.iter().map(|x| format!("{x:02x}")).collect();
@@ -126,7 +128,8 @@ fn run_sim() -> Option<SimRun> {
 
 fn sim() -> Option<&'static SimRun> {
     static RUN: OnceLock<Option<SimRun>> = OnceLock::new();
-    RUN.get_or_init(run_sim).as_ref()
+    RUN.get_or_init(|| run_sim("sim", &[], &commands()))
+        .as_ref()
 }
 
 /// Messages of one port, each with the link losses counted just before it.
@@ -550,4 +553,226 @@ fn sim_programming_port_carries_quaternions_only_without_loss() {
         .filter(|s| (7_100_000..7_450_000).contains(&t_of(s)))
         .count();
     assert!(during_usb_stream_off > 20, "STREAM is per port");
+}
+
+// ---- Five sensors (both arms) through the TCA9548A: `-DARMCAP_SENSORS=5` ----
+
+/// Sensor ids of the five-sensor table (config.h): torso, right upper arm, right forearm,
+/// left upper arm, left forearm.
+const FIVE_IDS: [u8; 5] = [0, 1, 2, 3, 4];
+/// Mux channel of each id in the five-sensor table.
+const FIVE_CHANNELS: [u8; 5] = [0, 1, 2, 3, 4];
+/// Nonce of the one command the five-sensor host sends.
+const FIVE_PING_NONCE: u32 = 0x0005_0005;
+/// STATUS `state` values (wire spec).
+const STATE_ABSENT: u8 = 0;
+const STATE_ERROR: u8 = 4;
+/// STATUS `err` for an I2C NACK.
+const ERR_I2C_NACK: u8 = 0x10;
+/// The firmware's retry back-off: first delay and cap, ms (config.h RETRY_MIN_MS/RETRY_MAX_MS).
+const RETRY_MIN_MS: u64 = 500;
+const RETRY_MAX_MS: u64 = 8000;
+
+fn sim5() -> Option<&'static SimRun> {
+    static RUN: OnceLock<Option<SimRun>> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let mut ping = Vec::new();
+        encode_frame(msg::PING, 0, &FIVE_PING_NONCE.to_le_bytes(), &mut ping);
+        run_sim("sim5", &["-DARMCAP_SENSORS=5"], &[(1500, ping)])
+    })
+    .as_ref()
+}
+
+fn usb5() -> Option<(&'static SimRun, &'static Decoded)> {
+    static D: OnceLock<Option<Decoded>> = OnceLock::new();
+    let run = sim5()?;
+    D.get_or_init(|| Some(decode(&run.usb)))
+        .as_ref()
+        .map(|d| (run, d))
+}
+
+/// "retry in N ms" of every LOG line about sensor `id`, in order.
+fn retry_delays_ms(d: &Decoded, id: u8) -> Vec<u64> {
+    let prefix = format!("sensor {id}:");
+    d.msgs
+        .iter()
+        .filter_map(|(m, _)| match m {
+            Message::Log { text, .. } if text.starts_with(&prefix) => text
+                .split("retry in ")
+                .nth(1)?
+                .split(' ')
+                .next()?
+                .parse()
+                .ok(),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn sim5_hello_lists_five_sensors_each_on_its_own_mux_channel() {
+    let Some((run, d)) = usb5() else { return };
+    assert_eq!(run.t("sensors", 0), 5);
+    let st = d.stats;
+    assert_eq!(
+        (
+            st.crc_errors,
+            st.framing_errors,
+            st.parse_errors,
+            st.lost_frames
+        ),
+        (0, 0, 0, 0),
+        "{st:?}"
+    );
+    assert_eq!((run.t("bus_conflicts", 0), run.t("would_block", 0)), (0, 0));
+    let Some((Message::Hello(h), _)) = d
+        .msgs
+        .iter()
+        .rev()
+        .find(|(m, _)| matches!(m, Message::Hello(_)))
+    else {
+        panic!("no HELLO")
+    };
+    let ids: Vec<u8> = h.sensors.iter().map(|s| s.id).collect();
+    assert_eq!(ids, FIVE_IDS);
+    for (s, ch) in h.sensors.iter().zip(FIVE_CHANNELS) {
+        let slot = s.slot.expect("slot block");
+        assert_eq!(
+            (slot.bus, slot.mux_channel),
+            (0, Some(ch)),
+            "sensor {}",
+            s.id
+        );
+    }
+    let pong = d
+        .msgs
+        .iter()
+        .any(|(m, _)| matches!(m, Message::Pong { nonce, .. } if *nonce == FIVE_PING_NONCE));
+    assert!(pong, "PING answered with five sensors running");
+}
+
+#[test]
+fn sim5_missing_sensor_is_absent_and_the_others_stream() {
+    let Some((run, d)) = usb5() else { return };
+    let missing = u8::try_from(run.t("missing_id", 0)).expect("id");
+    assert!(
+        samples(d, missing).is_empty(),
+        "no samples from a missing board"
+    );
+    let st = statuses(d);
+    assert!(!st.is_empty());
+    for s in &st {
+        let m = s.sensors.iter().find(|x| x.id == missing).expect("listed");
+        assert_eq!((m.state, m.err), (STATE_ABSENT, ERR_I2C_NACK), "{m:?}");
+    }
+    for id in FIVE_IDS.into_iter().filter(|&i| i != missing) {
+        let made = run.t("packets", usize::from(id));
+        let got = samples(d, id).len() as u64;
+        // The cut board loses its samples while cut (checked in the next test).
+        let cut = id == u8::try_from(run.t("cut_channel", 0)).expect("ch");
+        let share = if cut { 5 } else { 9 };
+        assert!(got * 10 > made * share, "sensor {id}: {got} of {made}");
+    }
+}
+
+#[test]
+fn sim5_cut_mux_channel_goes_to_error_backs_off_and_recovers() {
+    let Some((run, d)) = usb5() else { return };
+    let id = u8::try_from(run.t("cut_channel", 0)).expect("ch");
+    let (from, to) = (run.t_us("cut_ms", 0), run.t_us("cut_ms", 1));
+    let st = statuses(d);
+    let errored = st.iter().any(|s| {
+        let up = u64::from(s.uptime_ms) * US_PER_MS;
+        let x = s.sensors.iter().find(|x| x.id == id).expect("listed");
+        x.state == STATE_ERROR && x.err == ERR_I2C_NACK && in_window(up, from, to)
+    });
+    assert!(errored, "STATUS reports the cut sensor in I2C error");
+    // Retry delays double from the minimum up to the cap; the fake saw the same attempts.
+    let delays = retry_delays_ms(d, id);
+    assert!(delays.len() >= 4, "{delays:?}");
+    for (i, w) in delays.windows(2).enumerate() {
+        assert_eq!(w[1], (w[0] * 2).min(RETRY_MAX_MS), "step {i}: {delays:?}");
+    }
+    assert_eq!(delays[0], RETRY_MIN_MS);
+    let attempts = run.truth.get("cut_attempts_ms").expect("attempts");
+    for (w, want) in attempts.windows(2).zip(&delays) {
+        let step = w[1] - w[0];
+        assert!(
+            step.abs_diff(*want) < 20,
+            "attempt step {step} ms, LOG said {want}"
+        );
+    }
+    let ss = samples(d, id);
+    let silent = ss
+        .iter()
+        .filter(|s| (from + 50_000..to).contains(&t_of(s)))
+        .count();
+    assert_eq!(silent, 0, "no samples while the channel is cut");
+    let last_attempt = attempts.last().copied().expect("attempts") * US_PER_MS;
+    let resumed = ss
+        .iter()
+        .find(|s| t_of(s) > to)
+        .expect("samples after the cut");
+    let next_retry = last_attempt + delays.last().copied().expect("delay") * 2 * US_PER_MS;
+    assert!(
+        t_of(resumed) >= to
+            && t_of(resumed) < next_retry.min(to + RETRY_MAX_MS * US_PER_MS) + SLACK_US,
+        "resumed at {} µs (cut ended {to} µs)",
+        t_of(resumed)
+    );
+    let last = st.last().expect("status");
+    let x = last.sensors.iter().find(|x| x.id == id).expect("listed");
+    assert!(x.state == 2 || x.state == 3, "re-initialised: {x:?}");
+}
+
+#[test]
+fn sim5_other_sensors_keep_their_rate_while_one_channel_is_cut() {
+    let Some((run, d)) = usb5() else { return };
+    let cut = u8::try_from(run.t("cut_channel", 0)).expect("ch");
+    let missing = u8::try_from(run.t("missing_id", 0)).expect("id");
+    let (from, to) = (run.t_us("cut_ms", 0), run.t_us("cut_ms", 1));
+    for id in FIVE_IDS.into_iter().filter(|&i| i != cut && i != missing) {
+        let ss = samples(d, id);
+        for w in ss.windows(2) {
+            let gap = w[1].seq.expect("seq").gap_since(w[0].seq.expect("seq"));
+            assert_eq!(gap, 0, "sensor {id}: {gap} lost at {} µs", t_of(w[1]));
+        }
+        let during: Vec<u64> = ss
+            .iter()
+            .map(|s| t_of(s))
+            .filter(|t| (from..to).contains(t))
+            .collect();
+        let want = (to - from) as f64 / PERIOD_US;
+        assert!(
+            (during.len() as f64 - want).abs() < want * 0.02,
+            "sensor {id}: {} samples in the cut window, expected {want}",
+            during.len()
+        );
+        let mut steps: Vec<u64> = during.windows(2).map(|w| w[1] - w[0]).collect();
+        steps.sort_unstable();
+        let median = steps[steps.len() / 2] as f64;
+        assert!(
+            (median - PERIOD_US).abs() < PERIOD_US * 0.1,
+            "sensor {id}: {median} µs"
+        );
+    }
+}
+
+#[test]
+fn sim5_programming_port_carries_every_streaming_sensor_as_whole_quaternion_frames() {
+    let Some((run, usb)) = usb5() else { return };
+    let d = decode(&run.uart);
+    let st = d.stats;
+    assert_eq!(
+        (st.crc_errors, st.framing_errors, st.parse_errors),
+        (0, 0, 0),
+        "{st:?}"
+    );
+    // Four boards stream here (one is missing): 4 x 100 Hz x 26 bytes fits 115200 baud; five
+    // would not (README). Whatever arrives is intact and quaternion-only.
+    for id in FIVE_IDS {
+        let ss = samples(&d, id);
+        assert_eq!(ss.is_empty(), samples(usb, id).is_empty(), "sensor {id}");
+        assert!(ss.iter().all(|s| fields_of(s) == field::QUAT));
+    }
 }

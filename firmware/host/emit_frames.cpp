@@ -12,7 +12,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "../armcap_due/frame_encoder.h"
+#include "../common/frame_encoder.h"
 
 using namespace armcap;
 

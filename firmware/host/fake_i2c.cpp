@@ -208,9 +208,22 @@ bool FakeMux::write(const uint8_t* d, size_t n) {
   return true;
 }
 
+bool FakeMux::passes(int ch) const {
+  const uint64_t now = host::now_us();
+  const bool cut = now >= cut_from_[ch & 7] && now < cut_to_[ch & 7];
+  return ((mask >> (ch & 7)) & 1) && !cut;
+}
+
 bool FakeMux::read(uint8_t* out, size_t n) {
   for (size_t i = 0; i < n; ++i) out[i] = mask;
   return true;
+}
+
+void FakeBus::note_cut_attempt() {
+  const uint32_t now_ms = static_cast<uint32_t>(host::now_us() / 1000);
+  if (cut_attempts_ms.empty() || now_ms - cut_attempts_ms.back() >= ATTEMPT_GAP_MS) {
+    cut_attempts_ms.push_back(now_ms);
+  }
 }
 
 void FakeBus::attach(FakeDevice* d, int channel) {
@@ -225,7 +238,9 @@ FakeDevice* FakeBus::find(uint8_t addr) {
   int answering = 0;
   for (size_t i = 0; i < entries_.size(); ++i) {
     const Entry& e = entries_[i];
-    const bool visible = e.channel < 0 || (mux && ((mux->mask >> e.channel) & 1));
+    const bool visible = e.channel < 0 || (mux && mux->passes(e.channel));
+    const bool selected = e.channel >= 0 && mux && ((mux->mask >> e.channel) & 1);
+    if (!visible && selected && e.dev->address() == addr) note_cut_attempt();
     if (!visible || !e.dev->acks()) continue;
     FakeDevice* hit = e.dev->address() == addr ? e.dev : 0;
     FakeMpu6050* mpu = dynamic_cast<FakeMpu6050*>(e.dev);

@@ -108,14 +108,29 @@ class FakeMpu6050 : public FakeDevice {
 /// TCA9548A: one control byte selects channels.
 class FakeMux : public FakeDevice {
  public:
-  FakeMux() : FakeDevice(0x70), mask(0) {}
+  static const int CHANNELS = 8;
+  FakeMux() : FakeDevice(0x70), mask(0) {
+    for (int c = 0; c < CHANNELS; ++c) cut_from_[c] = cut_to_[c] = 0;
+  }
   bool write(const uint8_t* d, size_t n);
   bool read(uint8_t* out, size_t n);
+  /// Fault: channel `ch` stops passing anything in [from, to) µs (a broken channel or cable:
+  /// the mux still ACKs, the board behind it keeps running but cannot be reached).
+  void cut(int ch, uint64_t from_us, uint64_t to_us) {
+    cut_from_[ch & 7] = from_us;
+    cut_to_[ch & 7] = to_us;
+  }
+  /// True if channel `ch` is selected and passes traffic now.
+  bool passes(int ch) const;
   uint8_t mask;
 
  protected:
   void put(uint8_t, uint8_t) {}
   uint8_t get(uint8_t) { return mask; }
+
+ private:
+  uint64_t cut_from_[CHANNELS];
+  uint64_t cut_to_[CHANNELS];
 };
 
 /// One I2C controller's wiring: devices directly on it or behind a mux channel.
@@ -127,12 +142,17 @@ class FakeBus {
   FakeDevice* find(uint8_t addr);
   FakeMux* mux;
   uint32_t conflicts = 0;  ///< transfers where two devices would have answered
+  /// Times (ms) the firmware tried to reach a board behind a cut mux channel: one entry per
+  /// attempt (transfers closer together than ATTEMPT_GAP_MS count as one).
+  std::vector<uint32_t> cut_attempts_ms;
+  static const uint32_t ATTEMPT_GAP_MS = 100;
 
  private:
   struct Entry {
     FakeDevice* dev;
     int channel;
   };
+  void note_cut_attempt();
   std::vector<Entry> entries_;
 };
 

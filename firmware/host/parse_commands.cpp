@@ -4,7 +4,7 @@
 //   STATS frames framing crc parse
 #include <stdio.h>
 
-#include "../armcap_due/frame_encoder.h"
+#include "../common/frame_encoder.h"
 
 using namespace armcap;
 

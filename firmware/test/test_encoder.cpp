@@ -3,10 +3,10 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "../armcap_due/dmp_packet.h"
-#include "../armcap_due/frame_encoder.h"
-#include "../armcap_due/lpf.h"
-#include "../armcap_due/out_queue.h"
+#include "../common/dmp_packet.h"
+#include "../common/frame_encoder.h"
+#include "../common/lpf.h"
+#include "../common/out_queue.h"
 
 using namespace armcap;
 

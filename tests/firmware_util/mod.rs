@@ -52,12 +52,19 @@ pub fn build(name: &str, sources: &[&str], flags: &[&str]) -> PathBuf {
 
 /// Newest modification time of any firmware source or header (the build inputs).
 fn newest_input(fw: &Path) -> Option<std::time::SystemTime> {
-    ["armcap_due", "host", "test"]
-        .iter()
-        .filter_map(|d| std::fs::read_dir(fw.join(d)).ok())
-        .flatten()
-        .filter_map(|e| e.ok()?.metadata().ok()?.modified().ok())
-        .max()
+    [
+        "common",
+        "armcap_due",
+        "armcap_esp32",
+        "armcap_dongle",
+        "host",
+        "test",
+    ]
+    .iter()
+    .filter_map(|d| std::fs::read_dir(fw.join(d)).ok())
+    .flatten()
+    .filter_map(|e| e.ok()?.metadata().ok()?.modified().ok())
+    .max()
 }
 
 /// True if `exe` exists and is newer than every input (repeat test runs skip g++).

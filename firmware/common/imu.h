@@ -8,8 +8,8 @@
 
 #include <stdint.h>
 
-#include "config.h"
 #include "dmp_packet.h"
+#include "firmware_config.h"
 #include "frame_encoder.h"
 #include "i2c_bus.h"
 #include "lpf.h"
@@ -19,15 +19,20 @@ class MPU6050_6Axis_MotionApps20;  // i2cdevlib
 
 namespace armcap {
 
-/// Receives the sensor's log lines (level, text).
-typedef void (*LogFn)(uint8_t level, const char* text);
+/// Receives log lines (level, text); the firmware turns them into LOG frames.
+class LogSink {
+ public:
+  virtual ~LogSink() {}
+  /// One line at `level` (level::ERROR ... level::TRACE).
+  virtual void log(uint8_t level, const char* text) = 0;
+};
 
 /// One MPU6050 + magnetometer on one bus / mux channel.
 class ImuSensor {
  public:
   ImuSensor();
-  /// Bind to a table row and its bus; allocates the i2cdevlib object once.
-  void attach(const SensorSlot& slot, I2cBus* bus, LogFn log);
+  /// Bind to a table row, its settings and its bus; allocates the i2cdevlib object once.
+  void attach(const SensorSlot& slot, const SensorSettings& settings, I2cBus* bus, LogSink* log);
   /// Most samples one poll returns (a backlog is drained over several loops).
   static const uint8_t MAX_BATCH = 8;
   /// Initialise or retry when due, else drain the FIFO into `out` (MAX_BATCH entries).
@@ -49,9 +54,10 @@ class ImuSensor {
   void logf(uint8_t level, const char* fmt, ...);
 
   SensorSlot slot_;
+  SensorSettings settings_;
   I2cBus* bus_;
   MPU6050_6Axis_MotionApps20* mpu_;
-  LogFn log_;
+  LogSink* log_;
   Magnetometer mag_;
   LowPass3 lpf_accel_;
   LowPass3 lpf_gyro_;

@@ -54,13 +54,17 @@ bool saturated(const int16_t* v) {
 ImuSensor::ImuSensor()
     : bus_(0), mpu_(0), log_(0), state_(state::ABSENT), err_(err::NONE), ever_seen_(false),
       packet_size_(0), rate_hz_(0), period_us_(0), sample_seq_(0), fifo_overflows_(0), i2c_errors_(0),
-      pending_flags_(0), mag_failures_(0), retry_at_ms_(0), retry_delay_ms_(RETRY_MIN_MS),
+      pending_flags_(0), mag_failures_(0), retry_at_ms_(0), retry_delay_ms_(0),
       settle_until_ms_(0), last_overflow_ms_(0), overflow_seen_(false) {
   slot_ = SensorSlot();
+  settings_ = SensorSettings();
 }
 
-void ImuSensor::attach(const SensorSlot& slot, I2cBus* bus, LogFn log) {
+void ImuSensor::attach(const SensorSlot& slot, const SensorSettings& settings, I2cBus* bus,
+                       LogSink* log) {
   slot_ = slot;
+  settings_ = settings;
+  retry_delay_ms_ = settings.retry_min_ms;
   bus_ = bus;
   log_ = log;
   if (!mpu_) mpu_ = new MPU6050_6Axis_MotionApps20(slot.mpu_address, bus->wire());
@@ -74,7 +78,7 @@ void ImuSensor::logf(uint8_t level, const char* fmt, ...) {
   va_start(ap, fmt);
   vsnprintf(line + n, sizeof line - n, fmt, ap);
   va_end(ap);
-  log_(level, line);
+  log_->log(level, line);
 }
 
 bool ImuSensor::fail(uint8_t code, uint32_t now_ms, const char* what) {
@@ -86,7 +90,8 @@ bool ImuSensor::fail(uint8_t code, uint32_t now_ms, const char* what) {
   err_ = code;
   bus_->invalidate_mux();
   retry_at_ms_ = now_ms + retry_delay_ms_;
-  retry_delay_ms_ = retry_delay_ms_ * 2 > RETRY_MAX_MS ? RETRY_MAX_MS : retry_delay_ms_ * 2;
+  retry_delay_ms_ =
+      retry_delay_ms_ * 2 > settings_.retry_max_ms ? settings_.retry_max_ms : retry_delay_ms_ * 2;
   return false;
 }
 
@@ -123,12 +128,12 @@ bool ImuSensor::start(uint32_t now_ms) {
   err_ = mag == MAG_NONE ? err::MAG_MISSING : err::NONE;
   logf(mag == MAG_NONE ? level::WARN : level::INFO, "DMP ready at %u Hz, magnetometer %s",
        rate_hz_, mag == MAG_HMC5883L ? "HMC5883L" : mag == MAG_QMC5883L ? "QMC5883L" : "missing");
-  lpf_accel_.configure(RAW_LPF_CUTOFF_HZ, rate_hz_);
-  lpf_gyro_.configure(RAW_LPF_CUTOFF_HZ, rate_hz_);
+  lpf_accel_.configure(settings_.lpf_cutoff_hz, rate_hz_);
+  lpf_gyro_.configure(settings_.lpf_cutoff_hz, rate_hz_);
   mpu_->resetFIFO();
   state_ = state::SETTLING;
-  settle_until_ms_ = now_ms + SETTLING_MS;
-  retry_delay_ms_ = RETRY_MIN_MS;
+  settle_until_ms_ = now_ms + settings_.settling_ms;
+  retry_delay_ms_ = settings_.retry_min_ms;
   mag_failures_ = 0;
   return true;
 }
@@ -145,7 +150,7 @@ bool ImuSensor::configure_dmp() {
     mpu_->setYAccelOffset(s.accel_offset[1]);
     mpu_->setZAccelOffset(s.accel_offset[2]);
   }
-  const uint8_t div = dmp_rate_divisor(DMP_RATE_HZ);
+  const uint8_t div = dmp_rate_divisor(settings_.dmp_rate_hz);
   const uint8_t rate[2] = {0x00, div};
   if (!mpu_->writeMemoryBlock(rate, 2, DMP_RATE_BANK, DMP_RATE_ADDR)) return false;
   rate_hz_ = dmp_rate_hz(div);
@@ -274,11 +279,11 @@ SensorInfo ImuSensor::info() const {
   i.id = slot_.id;
   i.imu = IMU_MPU6050;
   i.mag = static_cast<uint8_t>(mag_.kind());
-  i.rate_hz = rate_hz_ ? rate_hz_ : dmp_rate_hz(dmp_rate_divisor(DMP_RATE_HZ));
+  i.rate_hz = rate_hz_ ? rate_hz_ : dmp_rate_hz(dmp_rate_divisor(settings_.dmp_rate_hz));
   i.accel_lsb_per_g = ACCEL_LSB_PER_G;
   i.gyro_lsb_per_dps = GYRO_LSB_PER_DPS;
   i.mag_lsb_per_gauss = mag_.lsb_per_gauss();
-  i.lpf_cutoff_hz = RAW_LPF_CUTOFF_HZ;
+  i.lpf_cutoff_hz = settings_.lpf_cutoff_hz;
   i.bus = slot_.bus;
   i.mux_channel = slot_.mux_channel < 0 ? NO_SLOT : static_cast<uint8_t>(slot_.mux_channel);
   return i;

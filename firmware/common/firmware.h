@@ -1,14 +1,16 @@
-// The armcap Due firmware: sensors in, frames out, commands in, on one or two serial ports.
+// The armcap sensor firmware shared by the Due and the ESP32 boards: sensors in, frames out,
+// commands in, on one or two ports (serial ports, or a wireless board's packet link).
 //
 // Owns scheduling (HELLO every 5 s, STATUS at 1 Hz and on change), per-port streaming state
-// and field selection, command handling, and LOG fan-out. Must not touch I2C registers
-// (imu.*, mag.*) or frame bytes (frame_encoder.*); must never wait on a port.
+// and field selection, command handling, and LOG fan-out. Its configuration comes from the
+// sketch (FirmwareConfig). Must not touch I2C registers (imu.*, mag.*) or frame bytes
+// (frame_encoder.*); must never wait on a port.
 #ifndef ARMCAP_FIRMWARE_H
 #define ARMCAP_FIRMWARE_H
 
 #include <stdint.h>
 
-#include "config.h"
+#include "firmware_config.h"
 #include "frame_encoder.h"
 #include "i2c_bus.h"
 #include "imu.h"
@@ -16,22 +18,13 @@
 
 namespace armcap {
 
-/// A serial port as the firmware sees it: non-blocking both ways.
-class Port : public ByteSink {
- public:
-  /// True while a host holds the port open (always true for a UART: it cannot tell).
-  virtual bool connected() = 0;
-  /// Next received byte, or -1.
-  virtual int read_byte() = 0;
-};
-
 /// One port's encoder, queue, command parser and streaming choices.
 struct Link {
   Port* port;
   bool raw_allowed;  ///< false on the 115200-baud programming port: quaternions only
   bool was_connected;
   bool streaming;
-  uint8_t fields[SENSOR_COUNT];
+  uint8_t fields[MAX_SENSORS];
   uint32_t reported_drops;  ///< dropped frames already announced in a LOG
   FrameEncoder encoder;
   OutQueue queue;
@@ -39,7 +32,7 @@ struct Link {
 };
 
 /// Everything the sketch runs; one instance.
-class Firmware {
+class Firmware : public LogSink {
  public:
   /// Most command bytes read per port per loop (keeps the loop short under a flood).
   static const int MAX_RX_PER_LOOP = 64;
@@ -47,14 +40,22 @@ class Firmware {
   static const int MAX_LINKS = 2;
 
   Firmware();
-  /// Bind ports (`raw_allowed` per port), start buses and sensors. Call once from setup().
-  void begin(Port* const* ports, const bool* raw_allowed, int n_ports, TwoWire* const* wires);
+  /// Bind the configuration (kept by pointer: it must outlive the firmware), the ports
+  /// (`raw_allowed` per port) and one TwoWire per bus; start buses and sensors. Call once.
+  void begin(const FirmwareConfig& config, Port* const* ports, const bool* raw_allowed,
+             int n_ports, TwoWire* const* wires);
   /// One pass of the main loop; never blocks on a port.
   void loop();
   /// Send a LOG line on every port.
   void log(uint8_t lvl, const char* text);
+  /// Send one control frame (HELLO/STATUS class: uses the queue's reserve) on every port.
+  void send_control(uint8_t type, const Payload& p);
+  /// Send a HELLO on every port now (e.g. after a wireless link came back).
+  void send_hello_now();
   /// Frames dropped because a port's queue was full, summed over ports.
   uint32_t dropped_frames() const;
+  /// Sensors in use (the table's rows, at most MAX_SENSORS).
+  uint8_t sensor_count() const { return n_sensors_; }
 
  private:
   void service_connection(Link& l, uint32_t now_ms);
@@ -71,12 +72,14 @@ class Firmware {
   bool status_changed(uint32_t now_ms);
   bool info_changed();
 
-  I2cBus buses_[BUS_COUNT];
-  ImuSensor sensors_[SENSOR_COUNT];
+  const FirmwareConfig* config_;
+  I2cBus buses_[MAX_BUSES];
+  ImuSensor sensors_[MAX_SENSORS];
+  uint8_t n_sensors_;
   Link links_[MAX_LINKS];
   int n_links_;
-  SensorStatus last_status_[SENSOR_COUNT];
-  SensorInfo last_info_[SENSOR_COUNT];
+  SensorStatus last_status_[MAX_SENSORS];
+  SensorInfo last_info_[MAX_SENSORS];
   uint32_t last_hello_ms_;
   uint32_t last_status_ms_;
   Payload scratch_;

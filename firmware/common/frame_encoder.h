@@ -15,8 +15,12 @@ namespace armcap {
 const uint8_t PROTO_V1 = 0x01;
 /// Largest decoded frame, bytes (header + payload + CRC).
 const size_t MAX_FRAME = 255;
+/// Header bytes: proto, type, link_seq.
+const size_t FRAME_HEADER = 4;
+/// CRC bytes at the end of a frame.
+const size_t FRAME_CRC = 2;
 /// Header (proto, type, link_seq) plus CRC.
-const size_t FRAME_OVERHEAD = 6;
+const size_t FRAME_OVERHEAD = FRAME_HEADER + FRAME_CRC;
 /// Largest payload that fits a frame.
 const size_t MAX_PAYLOAD = MAX_FRAME - FRAME_OVERHEAD;
 /// Largest encoded frame on the wire: COBS adds one code byte per 254 data bytes (+1), then 0x00.
@@ -165,6 +169,19 @@ void build_status(const SensorStatus* sensors, uint8_t n, uint32_t uptime_ms, Pa
 /// LOG payload; text longer than MAX_LOG_TEXT is cut.
 void build_log(uint8_t lvl, const char* text, Payload& p);
 void build_pong(uint32_t nonce, uint32_t t_us, Payload& p);
+
+/// Lay out one decoded frame (proto, type, link_seq, payload, CRC) in `raw` (MAX_FRAME
+/// bytes); returns its length, or 0 if the payload is longer than MAX_PAYLOAD.
+size_t build_frame(uint8_t type, uint16_t link_seq, const uint8_t* payload, size_t len,
+                   uint8_t* raw);
+
+/// COBS-encode a decoded frame and append the 0x00 delimiter (`wire`: MAX_WIRE bytes);
+/// returns the wire length.
+size_t frame_to_wire(const uint8_t* raw, size_t len, uint8_t* wire);
+
+/// Little-endian u16 / u32 at `p`.
+uint16_t get_u16(const uint8_t* p);
+uint32_t get_u32(const uint8_t* p);
 
 /// Wraps payloads into wire frames and numbers them with the link sequence.
 class FrameEncoder {

@@ -1,13 +1,14 @@
 // I2C register access with TCA9548A routing (see i2c_bus.h).
 #include "i2c_bus.h"
 
-#include "config.h"
+#include "firmware_config.h"
 
 namespace armcap {
 
-void I2cBus::begin(TwoWire* wire, bool has_mux, uint32_t clock_hz) {
+void I2cBus::begin(TwoWire* wire, bool has_mux, uint8_t mux_address, uint32_t clock_hz) {
   wire_ = wire;
   has_mux_ = has_mux;
+  mux_address_ = mux_address;
   wire_->begin();
   wire_->setClock(clock_hz);
   invalidate_mux();
@@ -17,7 +18,7 @@ bool I2cBus::select(int8_t channel) {
   if (!has_mux_) return channel == DIRECT;
   const uint8_t mask = channel == DIRECT ? 0 : static_cast<uint8_t>(1u << (channel & 7));
   if (mask == mux_mask_) return true;
-  wire_->beginTransmission(TCA9548A_ADDRESS);
+  wire_->beginTransmission(mux_address_);
   wire_->write(mask);
   if (wire_->endTransmission() != 0) {
     invalidate_mux();

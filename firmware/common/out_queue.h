@@ -1,8 +1,8 @@
-// Non-blocking output queue between frame encoder and serial port.
+// Non-blocking output queue between frame encoder and port, and the port interfaces.
 //
 // Owns the decision to keep or drop a frame when the host does not read: frames are queued
 // whole or not at all, and samples may not use the reserve kept for HELLO/STATUS/LOG/PONG.
-// Plain C++11; the port itself is behind the ByteSink interface. Must not block, ever.
+// Plain C++11; the port itself is behind the ByteSink/Port interfaces. Must not block, ever.
 #ifndef ARMCAP_OUT_QUEUE_H
 #define ARMCAP_OUT_QUEUE_H
 
@@ -19,6 +19,16 @@ class ByteSink {
   virtual size_t writable() = 0;
   /// Write up to `writable()` bytes; returns the number taken.
   virtual size_t write(const uint8_t* data, size_t len) = 0;
+};
+
+/// A port as the firmware sees it (serial port, or a wireless board's packet link):
+/// non-blocking both ways.
+class Port : public ByteSink {
+ public:
+  /// True while a host holds the port open (always true for a UART: it cannot tell).
+  virtual bool connected() = 0;
+  /// Next received byte, or -1.
+  virtual int read_byte() = 0;
 };
 
 /// Ring buffer of encoded frames with drop-and-count on overflow.

@@ -1,4 +1,4 @@
-// Scheduling, commands and fan-out of the armcap Due firmware (see firmware.h).
+// Scheduling, commands and fan-out of the shared armcap sensor firmware (see firmware.h).
 #include "firmware.h"
 
 #include <Arduino.h>
@@ -8,11 +8,6 @@
 namespace armcap {
 
 namespace {
-Firmware* g_firmware = 0;
-/// Sensors log through a plain function pointer; this routes it to the one instance.
-void log_to_firmware(uint8_t lvl, const char* text) {
-  if (g_firmware) g_firmware->log(lvl, text);
-}
 const uint8_t ALL_SENSORS = 0xFF;
 const uint8_t DELIMITER = 0x00;
 
@@ -24,17 +19,24 @@ bool same_info(const SensorInfo& a, const SensorInfo& b) {
 }
 }  // namespace
 
-Firmware::Firmware() : n_links_(0), last_hello_ms_(0), last_status_ms_(0) {
+Firmware::Firmware()
+    : config_(0), n_sensors_(0), n_links_(0), last_hello_ms_(0), last_status_ms_(0) {
   memset(last_status_, 0, sizeof last_status_);
   memset(last_info_, 0, sizeof last_info_);
 }
 
-void Firmware::begin(Port* const* ports, const bool* raw_allowed, int n_ports,
-                     TwoWire* const* wires) {
-  g_firmware = this;
-  for (int b = 0; b < BUS_COUNT; ++b) buses_[b].begin(wires[b], BUS_HAS_MUX[b], I2C_CLOCK_HZ);
-  for (uint8_t s = 0; s < SENSOR_COUNT; ++s) {
-    sensors_[s].attach(SENSOR_TABLE[s], &buses_[SENSOR_TABLE[s].bus], log_to_firmware);
+void Firmware::begin(const FirmwareConfig& config, Port* const* ports, const bool* raw_allowed,
+                     int n_ports, TwoWire* const* wires) {
+  config_ = &config;
+  const uint8_t n_buses = config.bus_count < MAX_BUSES ? config.bus_count : MAX_BUSES;
+  for (uint8_t b = 0; b < n_buses; ++b) {
+    buses_[b].begin(wires[b], config.bus_has_mux[b], config.mux_address, config.i2c_clock_hz);
+  }
+  n_sensors_ = config.sensor_count < MAX_SENSORS ? config.sensor_count : MAX_SENSORS;
+  for (uint8_t s = 0; s < n_sensors_; ++s) {
+    const SensorSlot& slot = config.sensors[s];
+    I2cBus* bus = &buses_[slot.bus < n_buses ? slot.bus : 0];
+    sensors_[s].attach(slot, config.sensor, bus, this);
   }
   n_links_ = MAX_LINKS;
   if (n_ports < n_links_) n_links_ = n_ports;
@@ -45,7 +47,7 @@ void Firmware::begin(Port* const* ports, const bool* raw_allowed, int n_ports,
     l.was_connected = false;
     l.streaming = true;
     l.reported_drops = 0;
-    for (uint8_t s = 0; s < SENSOR_COUNT; ++s) l.fields[s] = l.raw_allowed ? field::ALL : field::QUAT;
+    for (uint8_t s = 0; s < MAX_SENSORS; ++s) l.fields[s] = l.raw_allowed ? field::ALL : field::QUAT;
     service_connection(l, millis());  // boot HELLO (sensors still absent)
   }
   // First init attempt of every sensor; its LOG lines follow the boot HELLO, and loop()
@@ -131,7 +133,7 @@ void Firmware::set_fields(Link& l, uint8_t id, uint8_t fields) {
     fields &= field::QUAT;
   }
   bool found = false;
-  for (uint8_t s = 0; s < SENSOR_COUNT; ++s) {
+  for (uint8_t s = 0; s < n_sensors_; ++s) {
     if (id == ALL_SENSORS || sensors_[s].id() == id) {
       l.fields[s] = fields;
       found = true;
@@ -148,16 +150,16 @@ void Firmware::send(Link& l, uint8_t type, const Payload& p, bool control) {
 }
 
 void Firmware::send_hello(Link& l) {
-  SensorInfo info[SENSOR_COUNT];
-  for (uint8_t s = 0; s < SENSOR_COUNT; ++s) info[s] = sensors_[s].info();
-  build_hello(FIRMWARE_VERSION, info, SENSOR_COUNT, scratch_);
+  SensorInfo info[MAX_SENSORS];
+  for (uint8_t s = 0; s < n_sensors_; ++s) info[s] = sensors_[s].info();
+  build_hello(config_->version, info, n_sensors_, scratch_);
   send(l, msg::HELLO, scratch_, true);
 }
 
 void Firmware::send_status(Link& l, uint32_t now_ms) {
-  SensorStatus st[SENSOR_COUNT];
-  for (uint8_t s = 0; s < SENSOR_COUNT; ++s) st[s] = sensors_[s].status(now_ms);
-  build_status(st, SENSOR_COUNT, now_ms, scratch_);
+  SensorStatus st[MAX_SENSORS];
+  for (uint8_t s = 0; s < n_sensors_; ++s) st[s] = sensors_[s].status(now_ms);
+  build_status(st, n_sensors_, now_ms, scratch_);
   send(l, msg::STATUS, scratch_, true);
 }
 
@@ -173,7 +175,7 @@ void Firmware::send_sample(Link& l, const SampleData& s, int idx) {
 
 void Firmware::poll_sensors(uint32_t now_ms) {
   SampleData batch[ImuSensor::MAX_BATCH];
-  for (uint8_t i = 0; i < SENSOR_COUNT; ++i) {
+  for (uint8_t i = 0; i < n_sensors_; ++i) {
     memset(batch, 0, sizeof batch);
     const uint8_t n = sensors_[i].poll(now_ms, batch);
     for (uint8_t j = 0; j < n; ++j) {
@@ -183,12 +185,12 @@ void Firmware::poll_sensors(uint32_t now_ms) {
 }
 
 void Firmware::periodic(uint32_t now_ms) {
-  const bool hello_due = now_ms - last_hello_ms_ >= HELLO_PERIOD_MS;
+  const bool hello_due = now_ms - last_hello_ms_ >= config_->hello_period_ms;
   if (info_changed() || hello_due) {
     for (int i = 0; i < n_links_; ++i) send_hello(links_[i]);
     last_hello_ms_ = now_ms;
   }
-  if (status_changed(now_ms) || now_ms - last_status_ms_ >= STATUS_PERIOD_MS) {
+  if (status_changed(now_ms) || now_ms - last_status_ms_ >= config_->status_period_ms) {
     for (int i = 0; i < n_links_; ++i) send_status(links_[i], now_ms);
     last_status_ms_ = now_ms;
   }
@@ -196,7 +198,7 @@ void Firmware::periodic(uint32_t now_ms) {
 
 bool Firmware::status_changed(uint32_t now_ms) {
   bool changed = false;
-  for (uint8_t s = 0; s < SENSOR_COUNT; ++s) {
+  for (uint8_t s = 0; s < n_sensors_; ++s) {
     const SensorStatus st = sensors_[s].status(now_ms);
     if (!same_status(st, last_status_[s])) changed = true;
     last_status_[s] = st;
@@ -206,12 +208,21 @@ bool Firmware::status_changed(uint32_t now_ms) {
 
 bool Firmware::info_changed() {
   bool changed = false;
-  for (uint8_t s = 0; s < SENSOR_COUNT; ++s) {
+  for (uint8_t s = 0; s < n_sensors_; ++s) {
     const SensorInfo in = sensors_[s].info();
     if (!same_info(in, last_info_[s])) changed = true;
     last_info_[s] = in;
   }
   return changed;
+}
+
+void Firmware::send_control(uint8_t type, const Payload& p) {
+  for (int i = 0; i < n_links_; ++i) send(links_[i], type, p, true);
+}
+
+void Firmware::send_hello_now() {
+  for (int i = 0; i < n_links_; ++i) send_hello(links_[i]);
+  last_hello_ms_ = millis();
 }
 
 void Firmware::log(uint8_t lvl, const char* text) {

@@ -1,4 +1,4 @@
-// One I2C controller of the Due, optionally behind a TCA9548A multiplexer.
+// One I2C controller (Due, ESP32), optionally behind a TCA9548A multiplexer.
 //
 // Owns register-level transfers, mux channel selection and the I2C error count of each
 // transfer. Must not know about sensors beyond addresses and registers.
@@ -17,8 +17,9 @@ class I2cBus {
   /// Bytes the Arduino Wire library buffers per transfer (32 on the Due).
   static const size_t MAX_CHUNK = 32;
 
-  I2cBus() : wire_(0), has_mux_(false), mux_mask_(0xFF) {}
-  void begin(TwoWire* wire, bool has_mux, uint32_t clock_hz);
+  I2cBus() : wire_(0), has_mux_(false), mux_address_(0), mux_mask_(0xFF) {}
+  /// Start the controller; `mux_address` is the TCA9548A's if `has_mux`.
+  void begin(TwoWire* wire, bool has_mux, uint8_t mux_address, uint32_t clock_hz);
   /// Route the bus to `channel` (DIRECT closes every mux channel). False on NACK.
   bool select(int8_t channel);
   /// Write one register. False on NACK.
@@ -34,6 +35,7 @@ class I2cBus {
  private:
   TwoWire* wire_;
   bool has_mux_;
+  uint8_t mux_address_;
   uint8_t mux_mask_;  // channel mask last written; 0xFF = unknown
 };
 

@@ -176,22 +176,42 @@ void build_pong(uint32_t nonce, uint32_t t_us, Payload& p) {
   p.u32(t_us);
 }
 
-size_t FrameEncoder::encode(uint8_t type, const uint8_t* payload, size_t len, uint8_t* wire) {
+size_t build_frame(uint8_t type, uint16_t link_seq, const uint8_t* payload, size_t len,
+                   uint8_t* raw) {
   if (len > MAX_PAYLOAD) return 0;
-  uint8_t raw[MAX_FRAME];
   raw[0] = PROTO_V1;
   raw[1] = type;
-  raw[2] = static_cast<uint8_t>(link_seq_ & 0xFF);
-  raw[3] = static_cast<uint8_t>(link_seq_ >> 8);
-  memcpy(raw + 4, payload, len);
-  const size_t body = 4 + len;
+  raw[2] = static_cast<uint8_t>(link_seq & 0xFF);
+  raw[3] = static_cast<uint8_t>(link_seq >> 8);
+  if (len > 0) memcpy(raw + FRAME_HEADER, payload, len);
+  const size_t body = FRAME_HEADER + len;
   const uint16_t crc = crc16_ccitt_false(raw, body);
   raw[body] = static_cast<uint8_t>(crc & 0xFF);
   raw[body + 1] = static_cast<uint8_t>(crc >> 8);
-  size_t n = cobs_encode(raw, body + 2, wire);
+  return body + FRAME_CRC;
+}
+
+size_t frame_to_wire(const uint8_t* raw, size_t len, uint8_t* wire) {
+  size_t n = cobs_encode(raw, len, wire);
   wire[n++] = 0;
-  ++link_seq_;
   return n;
+}
+
+uint16_t get_u16(const uint8_t* p) {
+  return static_cast<uint16_t>(p[0] | (p[1] << 8));
+}
+
+uint32_t get_u32(const uint8_t* p) {
+  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
+         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
+}
+
+size_t FrameEncoder::encode(uint8_t type, const uint8_t* payload, size_t len, uint8_t* wire) {
+  uint8_t raw[MAX_FRAME];
+  const size_t n = build_frame(type, link_seq_, payload, len, raw);
+  if (n == 0) return 0;
+  ++link_seq_;
+  return frame_to_wire(raw, n, wire);
 }
 
 CommandParser::CommandParser() : len_(0), overlong_(false) {
