@@ -439,6 +439,10 @@ pub enum Message {
         /// Device clock, µs.
         t_us: u32,
     },
+    /// A wireless board's link health: battery, RSSI, reconnects (frame protocol).
+    BoardStatus(frame::BoardStatus),
+    /// A board's frame forwarded by an ESP-NOW dongle, with the board's tag (frame protocol).
+    Forwarded(frame::Forwarded),
     /// Human-readable text that is not data (banners, start-up chatter).
     Chatter(String),
     /// Bytes that could not be decoded, and why (already counted in [`LinkStats`]).
@@ -466,6 +470,8 @@ impl Message {
                 | Message::Status(_)
                 | Message::Log { .. }
                 | Message::Pong { .. }
+                | Message::BoardStatus(_)
+                | Message::Forwarded(_)
         )
     }
 }

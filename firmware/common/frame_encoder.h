@@ -41,6 +41,13 @@ const uint8_t HELLO_REQ = 0x80;
 const uint8_t STREAM = 0x81;
 const uint8_t SET_FIELDS = 0x82;
 const uint8_t PING = 0x84;
+// Wireless boards (docs/PROTOCOLS.md, "Wireless"): layouts in wireless.h.
+/// Device -> host: battery, radio signal, reconnects, uptime, frames the device dropped.
+const uint8_t BOARD_STATUS = 0x21;
+/// Dongle -> host: one board's complete frame, tagged with its MAC, RSSI and receive time.
+const uint8_t FORWARD = 0x40;
+/// Host -> dongle: one complete host command frame for one board (or all).
+const uint8_t SEND_TO = 0x86;
 }  // namespace msg
 
 /// SAMPLE `fields` bits.

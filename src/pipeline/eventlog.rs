@@ -109,7 +109,11 @@ impl EventLog {
             }
             Message::Locked(p) => log::info!("protocol: locked on {p}"),
             Message::Notice(text) => log::warn!("decoder: {text}"),
-            Message::Sample(_) | Message::Pong { .. } => {}
+            // Wireless board messages are not shown yet (decoded only).
+            Message::Sample(_)
+            | Message::Pong { .. }
+            | Message::BoardStatus(_)
+            | Message::Forwarded(_) => {}
         }
     }
 

@@ -5,12 +5,19 @@
 
 mod cue;
 mod encode;
+mod wireless;
 
 pub use cue::{decode_cues, encode_cue};
 
 pub use encode::{
     ALL_SENSORS, Command, CommandEncoder, MAX_PAYLOAD, encode_command, encode_frame, encode_hello,
     encode_log, encode_pong, encode_sample, encode_status,
+};
+
+pub use wireless::{
+    BATTERY_UNKNOWN, BOARD_STATUS_LEN, BoardLink, BoardStatus, BoardTag, FORWARD_HEADER_LEN,
+    Forwarded, MAX_FORWARDED_FRAME, RSSI_UNKNOWN, SEND_TO_HEADER_LEN, WIRELESS_LAYOUT_V1,
+    encode_board_status, encode_forward, encode_send_to, frame_bytes,
 };
 
 use super::{
@@ -55,6 +62,12 @@ pub mod msg {
     pub const PING: u8 = 0x84;
     /// Host → device: what the subject is asked to do (see [`super::encode_cue`]).
     pub const CUE: u8 = 0x85;
+    /// Wireless board status: battery, RSSI, reconnects, uptime (see [`super::BoardStatus`]).
+    pub const BOARD_STATUS: u8 = 0x21;
+    /// Dongle → host: one board's complete frame with its tag (see [`super::Forwarded`]).
+    pub const FORWARD: u8 = 0x40;
+    /// Host → dongle: one command frame for one board (see [`super::encode_send_to`]).
+    pub const SEND_TO: u8 = 0x86;
 }
 
 /// SAMPLE `fields` bits.
@@ -469,6 +482,7 @@ pub struct FrameDecoder {
     link: SeqTracker,
     run: GarbageRun,
     scales: std::collections::HashMap<u8, Scales>,
+    boards: wireless::BoardScales,
     stats: LinkStats,
 }
 
@@ -488,6 +502,7 @@ impl FrameDecoder {
             link: SeqTracker::new(),
             run: GarbageRun::default(),
             scales: std::collections::HashMap::new(),
+            boards: wireless::BoardScales::default(),
             stats: LinkStats::default(),
         }
     }
@@ -498,6 +513,12 @@ impl FrameDecoder {
             .get(&sensor_id)
             .copied()
             .unwrap_or(Scales::DEFAULT)
+    }
+
+    /// Raw-to-SI scales used for `sensor_id` of a board behind a dongle (from that board's
+    /// forwarded HELLO, else the defaults).
+    pub fn board_scales(&self, board: BoardTag, sensor_id: u8) -> Scales {
+        self.boards.get(board, sensor_id)
     }
 
     /// Append chunk bytes, keeping only the last [`MAX_ENCODED`] once a chunk is too long.
@@ -613,37 +634,52 @@ impl FrameDecoder {
     }
 
     fn parse_message(&mut self, ty: u8, p: &[u8]) -> Result<Message, String> {
-        match ty {
-            msg::SAMPLE => {
-                let f = parse_sample_payload(p)?;
-                Ok(Message::Sample(to_sample(&f, self.scales(f.sensor_id))))
-            }
-            msg::HELLO => {
-                let info = parse_hello(p).ok_or_else(|| bad_len("HELLO", p))?;
-                for s in &info.sensors {
-                    self.scales.insert(s.id, scales_from_hello(s));
-                }
-                Ok(Message::Hello(info))
-            }
-            msg::STATUS => parse_status(p)
-                .map(Message::Status)
-                .ok_or_else(|| bad_len("STATUS", p)),
-            msg::LOG => match p.split_first() {
-                Some((&level, text)) => Ok(Message::Log {
-                    level,
-                    text: String::from_utf8_lossy(text).into_owned(),
-                }),
-                None => Err(bad_len("LOG", p)),
-            },
-            msg::PONG => match p {
-                [a, b, c, d, e, f, g, h] => Ok(Message::Pong {
-                    nonce: u32::from_le_bytes([*a, *b, *c, *d]),
-                    t_us: u32::from_le_bytes([*e, *f, *g, *h]),
-                }),
-                _ => Err(bad_len("PONG", p)),
-            },
-            other => Err(format!("unexpected message type 0x{other:02x}")),
+        if ty == msg::FORWARD {
+            return wireless::parse_forward(p, &mut self.boards);
         }
+        parse_body(ty, p, &mut self.scales)
+    }
+}
+
+/// Parse one device → host message body; a HELLO updates `scales` (per sensor id of that
+/// device). Shared by the top-level stream and the frames a dongle forwards.
+fn parse_body(
+    ty: u8,
+    p: &[u8],
+    scales: &mut std::collections::HashMap<u8, Scales>,
+) -> Result<Message, String> {
+    match ty {
+        msg::SAMPLE => {
+            let f = parse_sample_payload(p)?;
+            let sc = scales.get(&f.sensor_id).copied().unwrap_or(Scales::DEFAULT);
+            Ok(Message::Sample(to_sample(&f, sc)))
+        }
+        msg::HELLO => {
+            let info = parse_hello(p).ok_or_else(|| bad_len("HELLO", p))?;
+            for s in &info.sensors {
+                scales.insert(s.id, scales_from_hello(s));
+            }
+            Ok(Message::Hello(info))
+        }
+        msg::STATUS => parse_status(p)
+            .map(Message::Status)
+            .ok_or_else(|| bad_len("STATUS", p)),
+        msg::LOG => match p.split_first() {
+            Some((&level, text)) => Ok(Message::Log {
+                level,
+                text: String::from_utf8_lossy(text).into_owned(),
+            }),
+            None => Err(bad_len("LOG", p)),
+        },
+        msg::PONG => match p {
+            [a, b, c, d, e, f, g, h] => Ok(Message::Pong {
+                nonce: u32::from_le_bytes([*a, *b, *c, *d]),
+                t_us: u32::from_le_bytes([*e, *f, *g, *h]),
+            }),
+            _ => Err(bad_len("PONG", p)),
+        },
+        msg::BOARD_STATUS => wireless::parse_board_status(p).map(Message::BoardStatus),
+        other => Err(format!("unexpected message type 0x{other:02x}")),
     }
 }
 
