@@ -1,5 +1,6 @@
 # Host builds of the firmware (no board needed). `make test` runs the C++ unit tests;
-# `cargo test --test firmware_crosslang` runs them too, plus the Rust cross-checks.
+# `cargo test --test firmware_crosslang --test firmware_wireless` runs them too, plus the Rust
+# cross-checks.
 CXX ?= g++
 CXXFLAGS ?= -std=c++11 -Wall -Wextra -Werror -O1
 BUILD ?= build
@@ -8,19 +9,44 @@ SKETCH = armcap_due
 CORE = $(COMMON)/frame_encoder.cpp $(COMMON)/out_queue.cpp
 SENSORS = $(COMMON)/i2c_bus.cpp $(COMMON)/mag.cpp $(COMMON)/imu.cpp $(COMMON)/firmware.cpp
 FIRMWARE = $(CORE) $(SENSORS)
+WIRELESS = $(COMMON)/wireless.cpp $(COMMON)/frame_reader.cpp $(COMMON)/packet_port.cpp
+BOARD = armcap_esp32/sender.cpp armcap_esp32/link_supervisor.cpp
+DONGLE = armcap_dongle/dongle.cpp
 STANDINS = host/host_core.cpp host/fake_i2c.cpp host/MPU6050_6Axis_MotionApps20.cpp
-HEADERS = $(COMMON)/*.h host/*.h $(SKETCH)/*.h
+RADIO_FAKES = host/fake_radio.cpp
+HEADERS = $(COMMON)/*.h host/*.h $(SKETCH)/*.h armcap_esp32/*.h armcap_dongle/*.h test/*.h
 # The sketch sees the shared library and the host stand-ins, as the Arduino builder would.
 HOST_INCLUDES = -Ihost -I$(COMMON) -I$(SKETCH)
+# The ESP32 cores and their host runs: shared library, board and dongle cores, fakes.
+WIRELESS_INCLUDES = -Ihost -I$(COMMON) -Iarmcap_esp32 -Iarmcap_dongle
 
-.PHONY: all test sim sim5 clean
-all: test $(BUILD)/emit_frames $(BUILD)/parse_commands $(BUILD)/sim $(BUILD)/sim5
+.PHONY: all test sim sim5 board-sim espnow-sim clean
+all: test $(BUILD)/emit_frames $(BUILD)/parse_commands $(BUILD)/sim $(BUILD)/sim5 \
+	$(BUILD)/board_sim $(BUILD)/espnow_sim
 
 $(BUILD):
 	mkdir -p $(BUILD)
 
 $(BUILD)/test_encoder: test/test_encoder.cpp $(CORE) $(HEADERS) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -o $@ test/test_encoder.cpp $(CORE)
+
+$(BUILD)/test_wireless: test/test_wireless.cpp $(CORE) $(WIRELESS) $(BOARD) $(DONGLE) $(HEADERS) | $(BUILD)
+	$(CXX) $(CXXFLAGS) $(WIRELESS_INCLUDES) -o $@ test/test_wireless.cpp $(CORE) $(WIRELESS) \
+		armcap_esp32/link_supervisor.cpp $(DONGLE)
+
+$(BUILD)/test_boards: test/test_boards.cpp $(FIRMWARE) $(WIRELESS) $(BOARD) $(STANDINS) $(RADIO_FAKES) $(HEADERS) | $(BUILD)
+	$(CXX) $(CXXFLAGS) $(WIRELESS_INCLUDES) -o $@ test/test_boards.cpp $(FIRMWARE) $(WIRELESS) \
+		$(BOARD) $(STANDINS) $(RADIO_FAKES)
+
+# The ESP32 board core in Wi-Fi UDP mode, and three ESP-NOW boards with the dongle, against
+# the fakes (tests/firmware_wireless.rs runs and decodes them).
+$(BUILD)/board_sim: host/board_sim.cpp $(FIRMWARE) $(WIRELESS) $(BOARD) $(STANDINS) $(RADIO_FAKES) $(HEADERS) | $(BUILD)
+	$(CXX) $(CXXFLAGS) $(WIRELESS_INCLUDES) -o $@ host/board_sim.cpp $(FIRMWARE) $(WIRELESS) \
+		$(BOARD) $(STANDINS) $(RADIO_FAKES)
+
+$(BUILD)/espnow_sim: host/espnow_sim.cpp $(FIRMWARE) $(WIRELESS) $(BOARD) $(DONGLE) $(STANDINS) $(RADIO_FAKES) $(HEADERS) | $(BUILD)
+	$(CXX) $(CXXFLAGS) $(WIRELESS_INCLUDES) -o $@ host/espnow_sim.cpp $(FIRMWARE) $(WIRELESS) \
+		$(BOARD) $(DONGLE) $(STANDINS) $(RADIO_FAKES)
 
 $(BUILD)/emit_frames: host/emit_frames.cpp $(CORE) $(HEADERS) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -o $@ host/emit_frames.cpp $(CORE)
@@ -45,14 +71,28 @@ sim: $(BUILD)/sim
 	$(BUILD)/sim $(BUILD)/sim-out $(BUILD)/sim-out/commands.txt
 	cat $(BUILD)/sim-out/truth.txt
 
+board-sim: $(BUILD)/board_sim
+	mkdir -p $(BUILD)/board-sim-out
+	: > $(BUILD)/board-sim-out/commands.txt
+	$(BUILD)/board_sim $(BUILD)/board-sim-out $(BUILD)/board-sim-out/commands.txt
+	cat $(BUILD)/board-sim-out/truth.txt
+
+espnow-sim: $(BUILD)/espnow_sim
+	mkdir -p $(BUILD)/espnow-sim-out
+	: > $(BUILD)/espnow-sim-out/commands.txt
+	$(BUILD)/espnow_sim $(BUILD)/espnow-sim-out $(BUILD)/espnow-sim-out/commands.txt
+	cat $(BUILD)/espnow-sim-out/truth.txt
+
 sim5: $(BUILD)/sim5
 	mkdir -p $(BUILD)/sim5-out
 	: > $(BUILD)/sim5-out/commands.txt
 	$(BUILD)/sim5 $(BUILD)/sim5-out $(BUILD)/sim5-out/commands.txt
 	cat $(BUILD)/sim5-out/truth.txt
 
-test: $(BUILD)/test_encoder
+test: $(BUILD)/test_encoder $(BUILD)/test_wireless $(BUILD)/test_boards
 	$(BUILD)/test_encoder
+	$(BUILD)/test_wireless
+	$(BUILD)/test_boards
 
 clean:
 	rm -rf $(BUILD)
