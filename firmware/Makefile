@@ -20,7 +20,30 @@ HOST_INCLUDES = -Ihost -I$(COMMON) -I$(SKETCH)
 # The ESP32 cores and their host runs: shared library, board and dongle cores, fakes.
 WIRELESS_INCLUDES = -Ihost -I$(COMMON) -Iarmcap_esp32 -Iarmcap_dongle
 
-.PHONY: all test sim sim5 board-sim espnow-sim clean
+# Cross-compile check of every board-independent source (`make cross`, or ./cross.sh):
+# the Due side (shared library + the sketch, three- and five-sensor tables) for the SAM3X8E
+# against the host stand-in headers, the ESP32 side (shared library + board and dongle cores)
+# for an ESP32-C3 against the minimal stubs in cross/esp32. Compile only, no link: the
+# Arduino glue (.ino of the ESP32 sketches) needs the real ESP32 core.
+ARM_CXX ?= arm-none-eabi-g++
+RV_CXX ?= riscv64-unknown-elf-g++
+CROSS_COMMON = -std=gnu++11 -Wall -Wextra -Werror -Os -fno-exceptions -fno-rtti
+ARM_FLAGS = -mcpu=cortex-m3 -mthumb $(CROSS_COMMON)
+RV_FLAGS = -march=rv32imc -mabi=ilp32 --specs=picolibc.specs $(CROSS_COMMON)
+PORTABLE = $(sort $(wildcard $(COMMON)/*.cpp))
+ESP32_BOARD = $(sort $(wildcard armcap_esp32/*.cpp))
+ESP32_DONGLE = $(sort $(wildcard armcap_dongle/*.cpp))
+CROSS_DUE = $(BUILD)/cross/due
+CROSS_ESP = $(BUILD)/cross/esp32c3
+DUE_OBJS = $(patsubst $(COMMON)/%.cpp,$(CROSS_DUE)/%.o,$(PORTABLE)) \
+	$(CROSS_DUE)/armcap_due_3.o $(CROSS_DUE)/armcap_due_5.o
+ESP_OBJS = $(patsubst $(COMMON)/%.cpp,$(CROSS_ESP)/%.o,$(PORTABLE)) \
+	$(patsubst armcap_esp32/%.cpp,$(CROSS_ESP)/%.o,$(ESP32_BOARD)) \
+	$(patsubst armcap_dongle/%.cpp,$(CROSS_ESP)/%.o,$(ESP32_DONGLE))
+ESP_INCLUDES = -Icross/esp32 -I$(COMMON) -Iarmcap_esp32 -Iarmcap_dongle
+ALL_HEADERS = $(HEADERS) armcap_esp32/*.h armcap_dongle/*.h cross/esp32/*.h
+
+.PHONY: all test sim sim5 board-sim espnow-sim cross cross-due cross-esp32 clean
 all: test $(BUILD)/emit_frames $(BUILD)/parse_commands $(BUILD)/sim $(BUILD)/sim5 \
 	$(BUILD)/board_sim $(BUILD)/espnow_sim
 
@@ -93,6 +116,30 @@ test: $(BUILD)/test_encoder $(BUILD)/test_wireless $(BUILD)/test_boards
 	$(BUILD)/test_encoder
 	$(BUILD)/test_wireless
 	$(BUILD)/test_boards
+
+cross: cross-due cross-esp32
+cross-due: $(DUE_OBJS)
+	@echo "cross-due: $(words $(DUE_OBJS)) objects, $(ARM_CXX) $(ARM_FLAGS): no warning"
+cross-esp32: $(ESP_OBJS)
+	@echo "cross-esp32: $(words $(ESP_OBJS)) objects, $(RV_CXX) $(RV_FLAGS): no warning"
+
+$(CROSS_DUE) $(CROSS_ESP):
+	mkdir -p $@
+
+$(patsubst $(COMMON)/%.cpp,$(CROSS_DUE)/%.o,$(PORTABLE)): $(CROSS_DUE)/%.o: $(COMMON)/%.cpp $(ALL_HEADERS) | $(CROSS_DUE)
+	$(ARM_CXX) $(ARM_FLAGS) -Ihost -I$(COMMON) -c $< -o $@
+
+$(CROSS_DUE)/armcap_due_%.o: $(SKETCH)/armcap_due.ino $(ALL_HEADERS) | $(CROSS_DUE)
+	$(ARM_CXX) $(ARM_FLAGS) -DARMCAP_SENSORS=$* $(HOST_INCLUDES) -include Arduino.h -x c++ -c $< -o $@
+
+$(patsubst $(COMMON)/%.cpp,$(CROSS_ESP)/%.o,$(PORTABLE)): $(CROSS_ESP)/%.o: $(COMMON)/%.cpp $(ALL_HEADERS) | $(CROSS_ESP)
+	$(RV_CXX) $(RV_FLAGS) $(ESP_INCLUDES) -c $< -o $@
+
+$(patsubst armcap_esp32/%.cpp,$(CROSS_ESP)/%.o,$(ESP32_BOARD)): $(CROSS_ESP)/%.o: armcap_esp32/%.cpp $(ALL_HEADERS) | $(CROSS_ESP)
+	$(RV_CXX) $(RV_FLAGS) $(ESP_INCLUDES) -c $< -o $@
+
+$(patsubst armcap_dongle/%.cpp,$(CROSS_ESP)/%.o,$(ESP32_DONGLE)): $(CROSS_ESP)/%.o: armcap_dongle/%.cpp $(ALL_HEADERS) | $(CROSS_ESP)
+	$(RV_CXX) $(RV_FLAGS) $(ESP_INCLUDES) -c $< -o $@
 
 clean:
 	rm -rf $(BUILD)
