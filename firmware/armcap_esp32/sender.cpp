@@ -31,7 +31,10 @@ void SensorBoard::begin(const FirmwareConfig& fw, const BoardConfig& cfg, Clock*
   const uint32_t now = clock->now_ms();
   if (cfg.transport == link_kind::ESPNOW) {
     port_.begin(espnow, ESPNOW_MAX_PAYLOAD);
-    radio->start_espnow(cfg.espnow_channel, cfg.dongle_mac);
+    if (!radio->start_espnow(cfg.espnow_channel, cfg.dongle_mac)) {
+      snprintf(pending_log_, sizeof pending_log_, "espnow: start or add peer failed");
+      pending_level_ = level::ERROR;
+    }
     port_.set_connected(true);  // connectionless: frames go out from the first loop on
   } else {
     port_.begin(udp, UDP_MAX_DATAGRAM);
@@ -83,11 +86,16 @@ void SensorBoard::emit_pending_log() {
 }
 
 void SensorBoard::link_came_up(uint32_t now_ms) {
-  if (udp_) udp_->open(cfg_->local_port);
+  const bool socket_ok = udp_ && udp_->open(cfg_->local_port);
   port_.set_connected(true);  // the firmware sees a fresh connection: HELLO + STATUS
   enforce_power_save("connect");
   status_due_ = true;
-  if (pending_log_[0] != 0) return;  // a power-save error says more
+  if (!socket_ok) {
+    snprintf(pending_log_, sizeof pending_log_, "wifi: UDP socket on port %u did not open",
+             static_cast<unsigned>(cfg_->local_port));
+    pending_level_ = level::ERROR;
+  }
+  if (pending_log_[0] != 0) return;  // an error says more
   pending_level_ = level::INFO;
   if (wifi_.reconnects() > 0) {
     snprintf(pending_log_, sizeof pending_log_,
