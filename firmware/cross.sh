@@ -5,6 +5,7 @@
 #
 # Exit status: 0 = compiled with no warning; 1 = a compile failed or warned; 2 = a cross
 # compiler (or the picolibc/newlib headers) is missing, with the Debian packages to install.
+# `cross.sh --check` only checks the tools (0 or 2) and prints the packages when they miss.
 set -uo pipefail
 cd "$(dirname "$0")"
 
@@ -34,4 +35,5 @@ if [ ${#missing[@]} -gt 0 ]; then
   exit 2
 fi
 
+[ "${1:-}" = "--check" ] && exit 0
 make --no-print-directory cross || exit 1
