@@ -9,7 +9,7 @@ namespace {
 /// The board has one port: its packet link, carrying every field.
 const int N_PORTS = 1;
 const bool RAW_ALLOWED[N_PORTS] = {true};
-/// Until the first failures are seen, a DeliveryWatch needs some threshold.
+/// Delivery-watch threshold until begin() installs the configured one.
 const uint32_t DEFAULT_LOST_AFTER = 20;
 }  // namespace
 
