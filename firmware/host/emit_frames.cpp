@@ -1,4 +1,4 @@
-// Deterministic frame script for the cross-language test (tests/firmware_crosslang.rs).
+// Deterministic frame script for the cross-language test (tests/firmware/firmware_crosslang.rs).
 //
 // Writes wire bytes made by the firmware's encoder to argv[1] and, one line per frame, the
 // values it encoded to argv[2], so the Rust side can re-encode, decode and compare.
@@ -12,7 +12,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "../armcap_due/frame_encoder.h"
+#include "../common/frame_encoder.h"
 
 using namespace armcap;
 

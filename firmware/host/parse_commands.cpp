@@ -1,10 +1,10 @@
 // Feeds a file of host-to-device bytes through the firmware's CommandParser and prints what it
-// understood, one line per command, then its counters. Used by tests/firmware_crosslang.rs.
+// understood, one line per command, then its counters. Used by tests/firmware/firmware_crosslang.rs.
 //   HELLO_REQ | STREAM on | SET_FIELDS id fields | PING nonce
 //   STATS frames framing crc parse
 #include <stdio.h>
 
-#include "../armcap_due/frame_encoder.h"
+#include "../common/frame_encoder.h"
 
 using namespace armcap;
 

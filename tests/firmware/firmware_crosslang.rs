@@ -4,6 +4,7 @@
 //! Rust encoders, and of Rust-made commands with the firmware's `CommandParser`. Must not touch
 //! the library: g++ is driven from here (see `support::firmware`); skipped loudly without g++.
 
+use crate::support::firmware;
 use armcap::protocol::frame::{
     FrameDecoder, RawSampleFrame, Scales, encode_frame, encode_hello, encode_log, encode_sample,
     encode_status, msg, to_sample,
@@ -14,9 +15,7 @@ use armcap::protocol::{
 use std::collections::HashMap;
 use std::path::Path;
 
-use crate::support::firmware;
-
-const ENCODER: &[&str] = &["armcap_due/frame_encoder.cpp"];
+const ENCODER: &[&str] = &["common/frame_encoder.cpp"];
 /// Frames the script skips on purpose (its `G` line); the decoder must count exactly these.
 const SCRIPTED_GAP: u64 = 3;
 
@@ -378,8 +377,8 @@ fn cpp_encoder_unit_tests_pass() {
         "test_encoder",
         &[
             "test/test_encoder.cpp",
-            "armcap_due/frame_encoder.cpp",
-            "armcap_due/out_queue.cpp",
+            "common/frame_encoder.cpp",
+            "common/out_queue.cpp",
         ],
         &[],
     );

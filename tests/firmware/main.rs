@@ -8,3 +8,4 @@ mod support;
 
 mod firmware_crosslang;
 mod firmware_sim;
+mod firmware_wireless;

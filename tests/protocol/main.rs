@@ -8,5 +8,6 @@ mod protocol_frame;
 mod protocol_streams;
 mod protocol_teapot;
 mod protocol_text;
+mod protocol_wireless;
 mod stress_config;
 mod stress_decoders;
