@@ -17,6 +17,7 @@ pub mod command;
 pub mod driver;
 mod eventlog;
 pub mod export;
+pub mod feed;
 pub mod harness;
 pub mod heading;
 pub mod live;

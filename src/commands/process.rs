@@ -495,7 +495,13 @@ pub fn process_text(
         ..OfflineOptions::default()
     };
     let input = OfflineInput {
-        samples,
+        fed: samples
+            .into_iter()
+            .map(|ts| crate::engine::feed::Fed {
+                at_s: ts.host_time_s,
+                event: crate::acquisition::Event::Sample(ts),
+            })
+            .collect(),
         ..OfflineInput::default()
     };
     let run =

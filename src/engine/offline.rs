@@ -10,14 +10,15 @@
 
 use glam::DQuat;
 
+use super::feed::{Fed, SessionFeed};
 use super::{Engine, EngineOptions, OutputFrame, Sampling};
-use crate::acquisition::{ChunkDecoder, Decoded, Event, LinkState, TimedSample};
+use crate::acquisition::{Event, LinkState, TimedSample};
 use crate::calibration::Pose;
 pub use crate::calibration::Timeline;
 use crate::config::Config;
 use crate::fusion::{self, FilterSeed, Mode};
 use crate::kinematics::{Segment, quat_to_wxyz};
-use crate::protocol::{Sample, decoder_for};
+use crate::protocol::Sample;
 use crate::recording::RecordingError;
 use crate::recording::offline as legacy;
 use crate::recording::session::{SampleRow, Session, SessionEvent, TimedEvent};
@@ -110,11 +111,12 @@ pub struct OfflineOptions {
     pub calibration: Option<crate::calibration::Calibration>,
 }
 
-/// What an offline run reads: time-ordered samples, and what the source said about them.
+/// What an offline run reads: a session's events in order (its samples and device messages,
+/// [`super::feed`]), or a CSV's rows as samples; and what the source said about them.
 #[derive(Debug, Default)]
 pub struct OfflineInput {
-    /// The samples, in time order.
-    pub samples: Vec<TimedSample>,
+    /// The events, in arrival order.
+    pub fed: Vec<Fed>,
     /// The session's events (empty for a CSV).
     pub events: Vec<TimedEvent>,
     /// What reading them met, for the operator.
@@ -141,7 +143,7 @@ pub struct OfflineRun {
 }
 
 /// The session's samples as timed events, decoded from `raw.bin` with the recorded protocol
-/// (falling back to `samples.csv` for sessions without raw bytes).
+/// (falling back to `samples.csv` for sessions without raw bytes), as [`super::feed`] reads them.
 pub fn session_samples(session: &Session) -> Result<Vec<TimedSample>, RecordingError> {
     Ok(session_samples_with_notes(session)?.0)
 }
@@ -151,63 +153,31 @@ pub fn session_samples(session: &Session) -> Result<Vec<TimedSample>, RecordingE
 pub fn session_samples_with_notes(
     session: &Session,
 ) -> Result<(Vec<TimedSample>, Vec<String>), RecordingError> {
-    let protocol = session.meta.protocol;
-    let mut dec = ChunkDecoder::new(Box::new(move || decoder_for(protocol)));
-    let mut decoded = Vec::new();
-    let mut chunks = session.raw_chunks()?;
-    for c in chunks.by_ref() {
-        let c = c?;
-        dec.feed(c.t_s, &c.bytes, &mut decoded);
-    }
-    let mut notes = raw_notes(chunks.report());
-    let mut out: Vec<TimedSample> = decoded
+    let (feed, notes) = SessionFeed::open(session)?;
+    let samples = feed
+        .all()
         .into_iter()
-        .filter_map(|d| match d {
-            Decoded::Sample(t, sample) => Some(TimedSample {
-                host_time_s: t,
-                sample,
-            }),
-            Decoded::Other(_) => None,
+        .filter_map(|f| match f.event {
+            Event::Sample(ts) => Some(ts),
+            _ => None,
         })
         .collect();
-    if out.is_empty() {
-        let ids: std::collections::BTreeMap<String, u8> = session
-            .meta
-            .sensors
-            .iter()
-            .map(|(id, seg)| (seg.name().to_string(), *id))
-            .collect();
-        let (rows, skipped) = session.samples_with_report()?;
-        if let Some((line, why)) = &skipped.first {
-            notes.push(format!(
-                "samples.csv: {} unusable rows skipped (first at line {line}: {why})",
-                skipped.count
-            ));
-        }
-        out = rows
-            .into_iter()
-            .map(|r| {
-                let mut sample = r.sample;
-                // A sensor the map does not name keeps its recorded id (and is reported as
-                // unmapped by the run, not dropped here unseen).
-                if let Some(id) = ids.get(&r.sensor) {
-                    sample.sensor_id = *id;
-                }
-                TimedSample {
-                    host_time_s: r.t_s,
-                    sample,
-                }
-            })
-            .collect();
-    }
-    Ok((out, notes))
+    Ok((samples, notes))
+}
+
+/// The samples among `fed`.
+fn samples(fed: &[Fed]) -> impl Iterator<Item = &TimedSample> {
+    fed.iter().filter_map(|f| match &f.event {
+        Event::Sample(ts) => Some(ts),
+        _ => None,
+    })
 }
 
 /// Samples of sensor ids the configuration does not map: the engine ignores them; say so.
-fn unmapped_note(cfg: &Config, samples: &[TimedSample]) -> Option<String> {
+fn unmapped_note(cfg: &Config, fed: &[Fed]) -> Option<String> {
     let mut ids = std::collections::BTreeSet::new();
     let mut n = 0;
-    for ts in samples {
+    for ts in samples(fed) {
         let id = ts.sample.sensor_id;
         if !cfg.sensors.iter().any(|s| s.id == id) {
             ids.insert(id);
@@ -223,38 +193,17 @@ fn unmapped_note(cfg: &Config, samples: &[TimedSample]) -> Option<String> {
     })
 }
 
-/// What a read of `raw.bin` met, as sentences for the operator (nothing for a clean read).
-fn raw_notes(r: &crate::recording::session::RawReadReport) -> Vec<String> {
-    let mut notes = Vec::new();
-    if let Some(first) = r.corrupt_regions.first() {
-        notes.push(format!(
-            "raw.bin: {} corrupt stretch(es) skipped, {} bytes (first at byte {}, after chunk \
-             {}); the chunks after each were read",
-            r.corrupt_regions.len(),
-            r.skipped_bytes,
-            first.offset,
-            first.chunk_index
-        ));
-    }
-    if let Some(n) = r.truncated_tail {
-        notes.push(format!(
-            "raw.bin: a last chunk cut short ({n} bytes, the recording did not stop cleanly) \
-             was left out"
-        ));
-    }
-    notes
-}
-
-/// Run `samples` (time-ordered) through an engine for `cfg`.
+/// Run `fed` (in arrival order) through an engine for `cfg`.
 struct Drive<'a> {
     cfg: &'a Config,
-    samples: &'a [TimedSample],
+    fed: &'a [Fed],
     seeds: &'a [FilterSeed],
     heading_seed: Option<&'a serde_json::Value>,
 }
 
 impl Drive<'_> {
-    /// One pass: every sample into the engine, with `follow` as the calibrations in force.
+    /// One pass: every event into the engine at its arrival time, with `follow` as the
+    /// calibrations in force.
     fn run(&self, sampling: Option<Sampling>, follow: Option<&Timeline>) -> Engine {
         let opts = EngineOptions {
             sampling,
@@ -280,8 +229,8 @@ impl Drive<'_> {
             path: "session".into(),
         });
         e.on_acquisition_event(&link, 0.0);
-        for ts in self.samples {
-            e.on_acquisition_event(&Event::Sample(ts.clone()), ts.host_time_s);
+        for f in self.fed {
+            e.on_acquisition_event(&f.event, f.at_s);
         }
         e.finish();
         e
@@ -300,8 +249,11 @@ impl Drive<'_> {
             e.pipeline_mut().apply_fusion_seed(seed);
         }
         let mut rows = Vec::new();
-        for ts in self.samples {
-            e.on_acquisition_event(&Event::Sample(ts.clone()), ts.host_time_s);
+        for f in self.fed {
+            e.on_acquisition_event(&f.event, f.at_s);
+            let Event::Sample(ts) = &f.event else {
+                continue;
+            };
             if !near(ts.host_time_s) {
                 continue;
             }
@@ -335,9 +287,9 @@ pub fn run_session(
     cfg: &Config,
     opts: &OfflineOptions,
 ) -> Result<OfflineRun, RecordingError> {
-    let (samples, notes) = session_samples_with_notes(session)?;
+    let (feed, notes) = SessionFeed::open(session)?;
     let input = OfflineInput {
-        samples,
+        fed: feed.all(),
         events: session.events()?,
         notes,
         device_rate_hz: device_rate_hz(session),
@@ -353,7 +305,7 @@ pub fn run(
     opts: &OfflineOptions,
 ) -> Result<OfflineRun, RecordingError> {
     let OfflineInput {
-        mut samples,
+        mut fed,
         events,
         mut notes,
         device_rate_hz,
@@ -367,7 +319,7 @@ pub fn run(
         }
     }
     if opts.offline_fusion {
-        precompute_offline_fusion(&mut cfg, &mut samples, &mut notes);
+        precompute_offline_fusion(&mut cfg, &mut fed, &mut notes);
         seeds.clear();
     }
     if opts.fusion.is_some() && !seeds.is_empty() {
@@ -379,7 +331,7 @@ pub fn run(
     }
     let drive = Drive {
         cfg: &cfg,
-        samples: &samples,
+        fed: &fed,
         seeds: &seeds,
         heading_seed: plan.heading_seed.as_ref().filter(|_| !opts.offline_fusion),
     };
@@ -390,9 +342,9 @@ pub fn run(
             .output_rate_hz
             .map(|rate_hz| Sampling::Grid { rate_hz }))
         .or(device_rate_hz.map(|rate_hz| Sampling::Grid { rate_hz }))
-        .or(estimate_rate_hz(&samples).map(|rate_hz| Sampling::Grid { rate_hz }));
+        .or(estimate_rate_hz(samples(&fed)).map(|rate_hz| Sampling::Grid { rate_hz }));
     if let Some(Sampling::Grid { rate_hz }) = sampling {
-        check_frame_count(&samples, rate_hz)?;
+        check_frame_count(&fed, rate_hz)?;
     }
     let mut engine = drive.run(sampling, timeline.as_ref());
     let mut frames = engine.take_frames();
@@ -420,7 +372,7 @@ pub fn run(
              impossible raw values): skipped and counted"
         ));
     }
-    if let Some(note) = unmapped_note(&cfg, &samples) {
+    if let Some(note) = unmapped_note(&cfg, &fed) {
         notes.push(note);
     }
     Ok(OfflineRun {
@@ -446,10 +398,10 @@ pub fn recorded_timeline(
     if plan.timeline.is_some() || !plan.legacy_poses {
         return Ok((plan.timeline, notes));
     }
-    let samples = session_samples(session)?;
+    let fed = SessionFeed::open(session)?.0.all();
     let drive = Drive {
         cfg,
-        samples: &samples,
+        fed: &fed,
         seeds: &plan.seeds,
         heading_seed: plan.heading_seed.as_ref(),
     };
@@ -476,9 +428,8 @@ fn device_rate_hz(session: &Session) -> Option<f64> {
 
 /// The reciprocal of the median interval between one sensor's consecutive samples, rounded to
 /// 0.1 Hz.
-pub fn estimate_rate_hz(samples: &[TimedSample]) -> Option<f64> {
+pub fn estimate_rate_hz<'a>(samples: impl Iterator<Item = &'a TimedSample>) -> Option<f64> {
     let pairs: Vec<(u8, f64)> = samples
-        .iter()
         .map(|s| (s.sample.sensor_id, s.host_time_s))
         .collect();
     super::median_rate_hz(&pairs)
@@ -486,8 +437,8 @@ pub fn estimate_rate_hz(samples: &[TimedSample]) -> Option<f64> {
 }
 
 /// Refuse a grid so dense it could not be held in memory.
-fn check_frame_count(samples: &[TimedSample], rate_hz: f64) -> Result<(), RecordingError> {
-    let (Some(a), Some(b)) = (samples.first(), samples.last()) else {
+fn check_frame_count(fed: &[Fed], rate_hz: f64) -> Result<(), RecordingError> {
+    let (Some(a), Some(b)) = (samples(fed).next(), samples(fed).last()) else {
         return Ok(());
     };
     let frames = (b.host_time_s - a.host_time_s).abs() * rate_hz;
@@ -545,11 +496,14 @@ fn choose_timeline(
 
 /// Replace host-fused sensors' samples by the non-causal estimator's orientations (then used as
 /// board quaternions).
-fn precompute_offline_fusion(
-    cfg: &mut Config,
-    samples: &mut [TimedSample],
-    notes: &mut Vec<String>,
-) {
+fn precompute_offline_fusion(cfg: &mut Config, fed: &mut [Fed], notes: &mut Vec<String>) {
+    let mut samples: Vec<&mut TimedSample> = fed
+        .iter_mut()
+        .filter_map(|f| match &mut f.event {
+            Event::Sample(ts) => Some(ts),
+            _ => None,
+        })
+        .collect();
     for sc in &mut cfg.sensors {
         if sc.fusion == Mode::Board {
             continue;

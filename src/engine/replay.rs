@@ -10,13 +10,13 @@
 //! itself (the shared [`ChunkDecoder`]) nor draw.
 
 use super::Engine;
+use super::feed::SessionFeed;
 use super::offline::plan;
-use crate::acquisition::{ChunkDecoder, Decoded, Event, LinkSnapshot, LinkState, TimedSample};
+use crate::acquisition::{Event, LinkSnapshot, LinkState};
 use crate::calibration::Timeline;
 use crate::fusion::FilterSeed;
-use crate::protocol::{LinkStats, decoder_for};
 use crate::recording::RecordingError;
-use crate::recording::session::{RawChunk, Session};
+use crate::recording::session::Session;
 
 /// Slowest and fastest replay speed factors.
 pub const SPEED_RANGE: (f64, f64) = (0.125, 64.0);
@@ -107,11 +107,8 @@ impl ReplayClock {
 
 /// A session being replayed into an engine.
 pub struct Replayer {
-    chunks: Vec<RawChunk>,
-    next: usize,
+    feed: SessionFeed,
     clock: ReplayClock,
-    decoder: ChunkDecoder,
-    decoded: Vec<Decoded>,
     seeds: Vec<FilterSeed>,
     heading_seed: Option<serde_json::Value>,
     output_rate_hz: Option<f64>,
@@ -119,25 +116,22 @@ pub struct Replayer {
     timeline: Option<Timeline>,
     label: String,
     ended: bool,
-    /// Decoder counters of earlier passes (a backward seek starts a new decoder).
-    base: LinkStats,
+    /// What reading the session met (corrupt stretches, a cut tail, samples.csv read instead).
+    notes: Vec<String>,
 }
 
 impl Replayer {
     /// Open `session` for replay (its raw bytes, what it carried in, its calibrations).
     /// `timeline` is the calibrations to follow (the recorded ones; see [`super::offline`]).
     pub fn open(session: &Session, timeline: Option<Timeline>) -> Result<Replayer, RecordingError> {
-        let chunks = session.read_raw()?;
+        let (feed, notes) = SessionFeed::open(session)?;
+        for n in &notes {
+            log::warn!("replay: {n}");
+        }
         let plan = plan(&session.events()?);
-        let protocol = session.meta.protocol;
-        let first = chunks.first().map_or(0.0, |c| c.t_s);
-        let last = chunks.last().map_or(first, |c| c.t_s);
         Ok(Replayer {
-            chunks,
-            next: 0,
-            clock: ReplayClock::new((first, last), 0.0),
-            decoder: ChunkDecoder::new(Box::new(move || decoder_for(protocol))),
-            decoded: Vec::new(),
+            clock: ReplayClock::new(feed.span(), 0.0),
+            feed,
             seeds: plan.seeds,
             heading_seed: plan.heading_seed,
             output_rate_hz: plan.output_rate_hz,
@@ -145,8 +139,13 @@ impl Replayer {
             timeline,
             label: format!("replay {}", session.dir.display()),
             ended: false,
-            base: LinkStats::default(),
+            notes,
         })
+    }
+
+    /// What reading the session met, for the operator (empty for a clean session).
+    pub fn notes(&self) -> &[String] {
+        &self.notes
     }
 
     /// Marker times, session seconds.
@@ -184,7 +183,7 @@ impl Replayer {
         self.feed_until(engine, pos);
         let stats = Event::Stats(self.snapshot());
         engine.on_acquisition_event(&stats, pos);
-        if self.next >= self.chunks.len() && !self.ended {
+        if self.feed.is_done() && !self.ended {
             self.ended = true;
             engine.finish();
             engine.on_acquisition_event(&Event::Link(LinkState::Stopped), pos);
@@ -193,7 +192,7 @@ impl Replayer {
     }
 
     fn snapshot(&self) -> LinkSnapshot {
-        let state = if self.next >= self.chunks.len() {
+        let state = if self.feed.is_done() {
             LinkState::Stopped
         } else {
             LinkState::Connected {
@@ -202,29 +201,17 @@ impl Replayer {
         };
         LinkSnapshot {
             state,
-            stats: self.base.plus(self.decoder.stats()),
+            stats: self.feed.stats(),
             reconnects: 0,
             paused: self.clock.is_paused(),
-            protocol: self.decoder.protocol(),
+            protocol: self.feed.protocol(),
         }
     }
 
     fn feed_until(&mut self, engine: &mut Engine, t_s: f64) {
-        while let Some(c) = self.chunks.get(self.next).filter(|c| c.t_s <= t_s) {
-            self.decoder.feed(c.t_s, &c.bytes, &mut self.decoded);
-            let t = c.t_s;
-            self.next += 1;
-            for d in self.decoded.drain(..) {
-                let ev = match d {
-                    Decoded::Sample(host_time_s, sample) => Event::Sample(TimedSample {
-                        host_time_s,
-                        sample,
-                    }),
-                    Decoded::Other(m) => Event::Device(m),
-                };
-                engine.on_acquisition_event(&ev, t);
-            }
-        }
+        self.feed.feed_until(t_s, |ev, at_s| {
+            engine.on_acquisition_event(ev, at_s);
+        });
     }
 
     /// Pause or resume.
@@ -242,16 +229,10 @@ impl Replayer {
     pub fn seek(&mut self, engine: &mut Engine, t_s: f64, wall_s: f64) {
         self.clock.seek(t_s, wall_s);
         let target = self.clock.position(wall_s);
-        let fed = self
-            .next
-            .checked_sub(1)
-            .and_then(|i| self.chunks.get(i))
-            .map_or(f64::NEG_INFINITY, |c| c.t_s);
+        let fed = self.feed.fed_until_s();
         engine.mute_before(target);
         if target < fed {
-            self.decoder.restart();
-            self.base = LinkStats::default();
-            self.next = 0;
+            self.feed.restart();
             self.ended = false;
             engine.restart_stream();
             self.seed(engine);

@@ -274,3 +274,44 @@ fn a_session_that_does_not_exist_is_named_as_such() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_session_without_raw_bytes_exports_and_replays_from_its_samples_csv() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    synthetic::record_sim(&dir, 3.0, &[]);
+    let out = tmp.path().join("o.sto");
+    let (_, with_raw) = export(&dir, &out);
+    let reference = std::fs::read_to_string(&out).expect("sto");
+    // raw.bin holding only its magic, then no raw.bin at all: the samples come from
+    // samples.csv (decoded by the same decoder when it was written), and the file is the same.
+    let raw = dir.join("raw.bin");
+    std::fs::write(&raw, b"ARMCRAW1").expect("magic only");
+    let (notes, rows) = export(&dir, &out);
+    assert_eq!(rows, with_raw, "{notes}");
+    assert_eq!(std::fs::read_to_string(&out).expect("sto"), reference);
+    std::fs::remove_file(&raw).expect("remove raw.bin");
+    let (notes, rows) = export(&dir, &out);
+    assert_eq!(rows, with_raw, "{notes}");
+    assert!(notes.contains("no raw.bin"), "{notes}");
+    assert_eq!(std::fs::read_to_string(&out).expect("sto"), reference);
+    // A replay plays it too (it once said "never connected").
+    let o = Command::new(env!("CARGO_BIN_EXE_armcap"))
+        .args(["--replay", s(&dir), "--headless", "--speed", "64"])
+        .env("ARMCAP_NO_USER_CONFIG", "1")
+        .current_dir(tmp.path())
+        .output()
+        .expect("replay");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let last: serde_json::Value = serde_json::from_str(
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .last()
+            .expect("a report"),
+    )
+    .expect("json");
+    assert!(
+        last["sensors"]["torso"]["samples"].as_u64() > Some(200),
+        "{last}"
+    );
+}
