@@ -15,6 +15,7 @@
 pub mod calibration;
 pub mod command;
 pub mod driver;
+mod effects;
 mod eventlog;
 pub mod export;
 pub mod feed;
@@ -30,9 +31,8 @@ pub mod setup;
 pub mod sink;
 pub mod status;
 
-use std::path::PathBuf;
-
 pub use command::EngineCommand;
+pub use effects::{AbsentSensor, Effects, EngineError, EngineOptions};
 pub use sampler::{Sampler, Sampling};
 pub use sink::{LslSink, LslStamp, OscSink, OutputFrame, Sink};
 
@@ -40,7 +40,6 @@ use crate::acquisition::health::{HealthSettings, HealthTracker};
 use crate::acquisition::{Command, Event, LinkSnapshot, LinkState, TimedSample};
 use crate::calibration::{Calibration, Cue};
 use crate::config::Config;
-use crate::fusion::magcal::MagCalibration;
 use crate::kinematics::Segment;
 use crate::pipeline::{CalibrationRequest, Pipeline};
 use crate::protocol::{DeviceInfo, Message, SampleFlags};
@@ -58,76 +57,6 @@ pub const MAX_HOLD_S: f64 = 0.25;
 pub const ABSENT_AFTER_S: f64 = 5.0;
 /// Samples per sensor used to estimate the output rate when nobody says what it is.
 const RATE_ESTIMATE_SAMPLES: usize = 50;
-
-/// What an update step asks of the front-end.
-#[derive(Debug, Default)]
-pub struct Effects {
-    /// Commands for the acquisition thread, in order.
-    pub commands: Vec<Command>,
-    /// The answer to an operator command: `Ok` a confirmation, `Err` why it was refused or
-    /// failed.
-    pub reply: Option<Result<String, EngineError>>,
-    /// Magnetometer calibrations that just finished (the front-end saves them).
-    pub mag_calibrations: Option<std::collections::BTreeMap<u8, MagCalibration>>,
-    /// The subject profile changed (a calibration, a confirmed assignment, `subject save`):
-    /// the front-end writes it.
-    pub profile: Option<crate::config::subjects::SubjectProfile>,
-}
-
-impl Effects {
-    fn reply(r: Result<String, String>) -> Effects {
-        Effects {
-            reply: Some(r.map_err(EngineError::Refused)),
-            ..Effects::default()
-        }
-    }
-}
-
-/// Why an operator command did not do what it asked, or what went wrong doing it.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum EngineError {
-    /// The command cannot be done now; the sentence says why and what to do instead.
-    #[error("{0}")]
-    Refused(String),
-    /// A recording stopped without everything written (a full disk, a removed directory).
-    #[error("{}: recording incomplete: {cause}", dir.display())]
-    RecordingIncomplete {
-        /// The session directory.
-        dir: PathBuf,
-        /// The last write error.
-        cause: String,
-    },
-}
-
-/// How the engine was set up by its front-end.
-#[derive(Clone, Debug)]
-pub struct EngineOptions {
-    /// Output instants; `None` = a grid at the device's nominal rate once it is known.
-    pub sampling: Option<Sampling>,
-    /// Longest hold of a sensor's orientation into a frame, s ([`MAX_HOLD_S`]).
-    pub max_hold_s: f64,
-    /// Keep every output frame (export, tests) instead of only handing them to the sinks.
-    pub collect_frames: bool,
-    /// Whether `record start` may work (a live source with an acquisition thread).
-    pub can_record: bool,
-    /// What the source is, for recordings' metadata (`simulator`, a port path).
-    pub source_label: String,
-    /// Directory `record start` without a directory puts sessions in.
-    pub recordings_dir: PathBuf,
-}
-
-impl Default for EngineOptions {
-    fn default() -> Self {
-        EngineOptions {
-            sampling: None,
-            max_hold_s: MAX_HOLD_S,
-            collect_frames: false,
-            can_record: false,
-            source_label: "unknown".into(),
-            recordings_dir: PathBuf::from(recorder::RECORDINGS_DIR),
-        }
-    }
-}
 
 /// A replayed session's recorded calibrations, followed as the playhead passes them.
 #[derive(Clone, Debug)]
@@ -695,43 +624,6 @@ impl Engine {
         Effects::reply(Ok(request_name(req).into()))
     }
 
-    fn start_mag_capture(&mut self, now_s: f64) {
-        let map = self.sensor_map();
-        self.calibrations
-            .request(CalibrationRequest::Cancel, now_s, &map);
-        let ids: Vec<u8> = self.pipeline.sensors().map(|(id, _)| id).collect();
-        self.mag_capture = Some(MagCapture::new(now_s, ids));
-        log::info!("magnetometer calibration: turn each sensor slowly in all directions");
-    }
-
-    /// Advance the magnetometer capture; when it ends, the chain takes its calibrations.
-    fn tick_mag_capture(&mut self, now_s: f64, fx: &mut Effects) {
-        let Some(cap) = self.mag_capture.as_mut() else {
-            return;
-        };
-        if !cap.tick(now_s) {
-            return;
-        }
-        let results = cap.finish();
-        self.mag_capture = None;
-        for (id, r) in &results {
-            match r {
-                Ok(c) => {
-                    log::info!(
-                        "magnetometer {id}: |B| {:.1} µT, residual {:.2} µT",
-                        c.field_ut,
-                        c.residual_ut
-                    );
-                    self.pipeline.set_mag_calibration(*id, *c);
-                }
-                Err(e) => log::warn!("magnetometer {id}: not calibrated: {e}"),
-            }
-        }
-        let ok = results.iter().any(|(_, r)| r.is_ok());
-        fx.mag_calibrations = ok.then(|| self.pipeline.mag_calibrations());
-        self.mag_results = Some(results);
-    }
-
     /// Advance time-driven state once per front-end frame at `now_s`.
     pub fn on_frame(&mut self, now_s: f64) -> Effects {
         let mut fx = Effects::default();
@@ -834,36 +726,6 @@ impl Engine {
         );
         log::info!("{label} at {now_s:.2} s");
         Ok(format!("{label} at {now_s:.2} s"))
-    }
-}
-
-/// A mapped sensor that has sent nothing ([`Engine::absent_sensors`]); `Display` is the
-/// operator's warning.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AbsentSensor {
-    /// Its id in the config's `[[sensor]]` map.
-    pub id: u8,
-    /// The segment it is mapped to.
-    pub segment: Segment,
-    /// Time since the source connected, s.
-    pub for_s: f64,
-    /// Whether the device's HELLO lists it (`None`: no HELLO).
-    pub listed: Option<bool>,
-}
-
-impl std::fmt::Display for AbsentSensor {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{} (sensor {}) has sent nothing in {:.0} s since connecting",
-            self.segment.name(),
-            self.id,
-            self.for_s
-        )?;
-        match self.listed {
-            Some(false) => f.write_str(": the device's HELLO does not list it"),
-            _ => f.write_str(": check its wiring and the [[sensor]] id map"),
-        }
     }
 }
 

@@ -2,11 +2,15 @@
 //! operator turns the sensors slowly in all directions, show a coverage meter, then fit hard and
 //! soft iron per sensor ([`crate::fusion::magcal::fit_ellipsoid`]).
 //!
-//! Pure and time-injected; saving the result is the caller's job.
+//! Owns the capture ([`MagCapture`], pure and time-injected) and when the engine runs it and
+//! hands its calibrations to the chain. Must not save them (that is the front-end's, through
+//! [`Effects::mag_calibrations`]).
 
 use std::collections::BTreeMap;
 
+use super::Effects;
 use crate::fusion::magcal::{self, MagCalError, MagCalibration};
+use crate::pipeline::CalibrationRequest;
 
 /// Coverage (fraction of sphere directions) at which a sensor counts as done.
 pub const TARGET_COVERAGE: f64 = 0.85;
@@ -145,6 +149,46 @@ impl MagCapture {
                 (*id, r)
             })
             .collect()
+    }
+}
+
+impl super::Engine {
+    /// Start a magnetometer capture (any guided calibration stops).
+    pub(super) fn start_mag_capture(&mut self, now_s: f64) {
+        let map = self.sensor_map();
+        self.calibrations
+            .request(CalibrationRequest::Cancel, now_s, &map);
+        let ids: Vec<u8> = self.pipeline.sensors().map(|(id, _)| id).collect();
+        self.mag_capture = Some(MagCapture::new(now_s, ids));
+        log::info!("magnetometer calibration: turn each sensor slowly in all directions");
+    }
+
+    /// Advance the magnetometer capture; when it ends, the chain takes its calibrations.
+    pub(super) fn tick_mag_capture(&mut self, now_s: f64, fx: &mut Effects) {
+        let Some(cap) = self.mag_capture.as_mut() else {
+            return;
+        };
+        if !cap.tick(now_s) {
+            return;
+        }
+        let results = cap.finish();
+        self.mag_capture = None;
+        for (id, r) in &results {
+            match r {
+                Ok(c) => {
+                    log::info!(
+                        "magnetometer {id}: |B| {:.1} µT, residual {:.2} µT",
+                        c.field_ut,
+                        c.residual_ut
+                    );
+                    self.pipeline.set_mag_calibration(*id, *c);
+                }
+                Err(e) => log::warn!("magnetometer {id}: not calibrated: {e}"),
+            }
+        }
+        let ok = results.iter().any(|(_, r)| r.is_ok());
+        fx.mag_calibrations = ok.then(|| self.pipeline.mag_calibrations());
+        self.mag_results = Some(results);
     }
 }
 
