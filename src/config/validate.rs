@@ -16,6 +16,19 @@ pub(super) fn check(ok: bool, key: &str, msg: &str) -> Result<(), (String, Strin
 
 /// Value checks that the types alone cannot express. Returns the key path and the reason.
 pub fn validate(c: &Config) -> Result<(), (String, String)> {
+    validate_source_and_sensors(c)?;
+    validate_body_and_calibration(c)?;
+    check(
+        (1..=120).contains(&c.ui.fps),
+        "ui.fps",
+        "must be within 1..120",
+    )?;
+    validate_thresholds(&c.ui.thresholds)?;
+    validate_simulator(&c.simulator)
+}
+
+/// The port's baud rate, and every sensor id and segment mapped once.
+fn validate_source_and_sensors(c: &Config) -> Result<(), (String, String)> {
     check(
         c.source.baud != 1200,
         "source.baud",
@@ -34,6 +47,11 @@ pub fn validate(c: &Config) -> Result<(), (String, String)> {
             return Err((key, format!("segment {} is mapped twice", s.segment)));
         }
     }
+    Ok(())
+}
+
+/// Segment lengths and the calibration's timing and stillness.
+fn validate_body_and_calibration(c: &Config) -> Result<(), (String, String)> {
     for (i, l) in c.body.segments_m.iter().enumerate() {
         check(
             l.is_finite() && *l > 0.0 && *l < 2.0,
@@ -56,46 +74,44 @@ pub fn validate(c: &Config) -> Result<(), (String, String)> {
         still > 0.0 && still <= crate::cli::values::MAX_STILLNESS_DEG,
         "calibration.stillness_deg",
         "must be within (0, 30]° (as --stillness-deg)",
-    )?;
+    )
+}
+
+/// The simulator's rates, noise, ids, facing and faults.
+fn validate_simulator(sim: &SimSettings) -> Result<(), (String, String)> {
     check(
-        (1..=120).contains(&c.ui.fps),
-        "ui.fps",
-        "must be within 1..120",
-    )?;
-    check(
-        c.simulator.rate_hz >= 1.0 && c.simulator.rate_hz <= 2000.0,
+        sim.rate_hz >= 1.0 && sim.rate_hz <= 2000.0,
         "simulator.rate_hz",
         "must be within 1..2000 Hz",
     )?;
     check(
-        c.simulator.noise_deg >= 0.0 && c.simulator.noise_deg <= 20.0,
+        sim.noise_deg >= 0.0 && sim.noise_deg <= 20.0,
         "simulator.noise_deg",
         "must be within 0..20°",
     )?;
     check(
-        (0.0..=1.0).contains(&c.simulator.mag_distortion),
+        (0.0..=1.0).contains(&sim.mag_distortion),
         "simulator.mag_distortion",
         "must be within 0..1",
     )?;
-    validate_sim_drift(&c.simulator)?;
-    let ids = c.simulator.sensor_ids;
+    validate_sim_drift(sim)?;
+    let ids = sim.sensor_ids;
     check(
         ids[0] != ids[1] && ids[1] != ids[2] && ids[0] != ids[2],
         "simulator.sensor_ids",
         "three different wire ids (torso, upper arm, forearm)",
     )?;
     check(
-        c.simulator.facing_deg.is_finite(),
+        sim.facing_deg.is_finite(),
         "simulator.facing_deg",
         "facing_deg must be a finite angle",
     )?;
-    validate_thresholds(&c.ui.thresholds)?;
     check(
-        c.simulator.faults.crash_after_s.is_finite() && c.simulator.faults.crash_after_s >= 0.0,
+        sim.faults.crash_after_s.is_finite() && sim.faults.crash_after_s >= 0.0,
         "simulator.faults.crash_after_s",
         "crash_after_s must be ≥ 0 (0 = never)",
     )?;
-    let f = &c.simulator.faults;
+    let f = &sim.faults;
     for (name, p) in [
         ("garbage", f.garbage),
         ("drop", f.drop),
