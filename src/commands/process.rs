@@ -91,7 +91,7 @@ pub struct ProcessArgs {
     #[arg(long)]
     pub skip_invalid: bool,
     /// CSV input: configuration file instead of ~/.config/armcap/config.toml and
-    /// ./config.toml; its [body], [calibration] and [[sensor]] settings apply where no flag is
+    /// ./config.toml; its `[body]`, `[calibration]` and `[[sensor]]` settings apply where no flag is
     /// given. A session directory carries its own configuration (override it with flags).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,

@@ -81,7 +81,7 @@ impl Default for EngineOptions {
     }
 }
 
-/// A mapped sensor that has sent nothing ([`Engine::absent_sensors`]); `Display` is the
+/// A mapped sensor that has sent nothing ([`super::Engine::absent_sensors`]); `Display` is the
 /// operator's warning.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AbsentSensor {

@@ -7,7 +7,7 @@
 //! recording. A seek re-feeds the engine (silently, sinks muted) from the start — backwards —
 //! or from the cursor — forwards — so host filters and recorded calibrations are exactly where
 //! they would be had it played through; nothing is lost or counted twice. Must not decode by
-//! itself (the shared [`ChunkDecoder`]) nor draw.
+//! itself (the shared [`crate::acquisition::ChunkDecoder`], through [`super::feed`]) nor draw.
 
 use super::Engine;
 use super::feed::SessionFeed;

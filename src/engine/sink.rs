@@ -20,7 +20,7 @@ pub struct OutputFrame {
     /// Session time of the instant, s (the recording's clock).
     pub t_s: f64,
     /// Uncalibrated orientation of each segment's sensor (sensor → its earth frame),
-    /// [`Segment::ALL`] order.
+    /// [`crate::kinematics::Segment::ALL`] order.
     pub raw: [DQuat; 3],
     /// The calibrated arm; `None` before a calibration.
     pub output: Option<ArmState>,

@@ -1,5 +1,5 @@
 //! The engine's one status: everything an operator can know about the session at one instant,
-//! as facts (numbers and enums), made by [`Engine::status`].
+//! as facts (numbers and enums), made by [`super::Engine::status`].
 //!
 //! Every reader reads this value and nothing else of the engine: the TUI's view model
 //! (`App::refresh`, which turns facts into words), the headless monitor's JSON line (exactly
