@@ -3,7 +3,8 @@
 //! a value such input carries (`1e300`, `-4e-320`) is shown in exponent form, never as hundreds
 //! of digits.
 //!
-//! Owns those two rules. Must not know the formats or where the numbers come from.
+//! Owns those two rules, and how a line of a user's CSV is named ([`LineCounter`]). Must not
+//! know the formats or where the numbers come from.
 
 /// Largest |t| of a sample, s (about 116 days, as `--duration` and `POSE@T`): times are seconds
 /// on the session clock, so anything beyond is a damaged value (`1e300`) or a different clock
@@ -41,9 +42,61 @@ pub fn shown(x: f64) -> String {
     }
 }
 
+/// 1-based line numbers of a CSV record's byte offset (`csv::Position::byte`), counted as the
+/// reader moves on: every reader of a user's CSV names lines with it. (The `csv` crate's own
+/// line numbers are short after CRLF line endings, and its byte offset of a record may point
+/// into the line endings before it.)
+pub struct LineCounter<'a> {
+    bytes: &'a [u8],
+    /// Offset counted up to (exclusive), and the newlines before it.
+    done: usize,
+    newlines: usize,
+}
+
+impl<'a> LineCounter<'a> {
+    /// Lines of `bytes`, from the start.
+    pub fn new(bytes: &'a [u8]) -> Self {
+        LineCounter {
+            bytes,
+            done: 0,
+            newlines: 0,
+        }
+    }
+
+    /// The line of the record starting at byte `at` (offsets never decrease): the line of the
+    /// first byte from `at` on that is not a line ending.
+    pub fn line_at(&mut self, at: u64) -> usize {
+        let mut first = usize::try_from(at).map_or(self.bytes.len(), |a| a.min(self.bytes.len()));
+        while matches!(self.bytes.get(first), Some(b'\r' | b'\n')) {
+            first += 1;
+        }
+        if first > self.done {
+            self.newlines += self.bytes[self.done..first]
+                .iter()
+                .filter(|b| **b == b'\n')
+                .count();
+            self.done = first;
+        }
+        self.newlines + 1
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn csv_lines_are_counted_the_same_after_lf_and_crlf() {
+        for text in ["a,b\nx,y\n\nz,w\n", "a,b\r\nx,y\r\n\r\nz,w\r\n"] {
+            let mut r = csv::Reader::from_reader(text.as_bytes());
+            let mut lines = LineCounter::new(text.as_bytes());
+            let got: Vec<usize> = r
+                .records()
+                .map(|rec| lines.line_at(rec.expect("record").position().expect("pos").byte()))
+                .collect();
+            assert_eq!(got, [2, 4], "{text:?}");
+        }
+    }
 
     #[test]
     fn a_sample_time_is_finite_and_within_the_bound() {

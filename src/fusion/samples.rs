@@ -1,8 +1,8 @@
 //! Reading raw IMU sample CSVs (`[sensor,]t,gx,gy,gz,ax,ay,az[,mx,my,mz]`, optionally gzipped) and
 //! quaternion CSVs (`t,qw,qx,qy,qz`).
 //!
-//! Owns parsing and its errors; knows nothing about filtering. Reading files is the caller's job:
-//! these functions take any `BufRead`.
+//! Owns parsing (through the `csv` crate with serde) and its errors; knows nothing about
+//! filtering. Reading files is the caller's job: these functions take any `BufRead`.
 
 use std::io::BufRead;
 
@@ -91,13 +91,51 @@ fn raw_layout(header: &str) -> Option<(bool, bool)> {
     }
 }
 
-/// Read a raw sample CSV (`[sensor,]t,gx,gy,gz,ax,ay,az[,mx,my,mz]`); with `skip_bad`,
-/// unparsable rows are counted instead of failing.
-pub fn read_raw<R: BufRead>(reader: R, skip_bad: bool) -> Result<RawSamples, SampleError> {
-    let mut lines = reader.lines();
-    let header = lines.next().transpose()?.unwrap_or_default();
+/// One raw row as serde reads it by header name.
+#[derive(Debug, serde::Deserialize)]
+struct RawRow {
+    #[serde(default)]
+    sensor: Option<String>,
+    t: f64,
+    gx: f64,
+    gy: f64,
+    gz: f64,
+    ax: f64,
+    ay: f64,
+    az: f64,
+    #[serde(default)]
+    mx: Option<f64>,
+    #[serde(default)]
+    my: Option<f64>,
+    #[serde(default)]
+    mz: Option<f64>,
+}
+
+/// A reader of a user's CSV: the `csv` crate (quoting, CRLF, a BOM), fields trimmed, rows of
+/// any length (the caller checks the count against the header).
+fn csv_reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes())
+}
+
+/// Read a raw sample CSV (`[sensor,]t,gx,gy,gz,ax,ay,az[,mx,my,mz]`, through the `csv` crate);
+/// with `skip_bad`, unparsable rows are counted instead of failing.
+pub fn read_raw<R: BufRead>(mut reader: R, skip_bad: bool) -> Result<RawSamples, SampleError> {
+    let mut text = String::new();
+    reader.read_to_string(&mut text)?;
+    let mut csv = csv_reader(&text);
+    let headers = csv
+        .headers()
+        .map_err(|e| SampleError::Row {
+            line: 1,
+            reason: e.to_string(),
+        })?
+        .clone();
+    let header: Vec<&str> = headers.iter().collect();
     let header = header
-        .trim()
+        .join(",")
         .trim_start_matches('\u{feff}')
         .replace(' ', "");
     let Some((has_sensor, has_mag_columns)) = raw_layout(&header) else {
@@ -111,109 +149,129 @@ pub fn read_raw<R: BufRead>(reader: R, skip_bad: bool) -> Result<RawSamples, Sam
         has_mag_columns,
         ..RawSamples::default()
     };
-    for (i, line) in lines.enumerate() {
-        let line = line?;
-        if line.trim().is_empty() {
+    let mut lines = crate::input::LineCounter::new(text.as_bytes());
+    let mut record = csv::StringRecord::new();
+    loop {
+        let at = csv.position().byte();
+        let more = csv.read_record(&mut record).map_err(|e| SampleError::Row {
+            line: lines.line_at(at),
+            reason: e.to_string(),
+        })?;
+        if !more {
+            break;
+        }
+        if record.iter().all(str::is_empty) {
             continue;
         }
-        match parse_raw_row(&line, has_sensor, has_mag_columns) {
+        let line = lines.line_at(record.position().map_or(at, csv::Position::byte));
+        match raw_row(&record, &headers, has_sensor) {
             Ok(s) => {
                 out.samples.push(s);
-                out.lines.push(i + 2);
+                out.lines.push(line);
             }
             Err(reason) if skip_bad => {
                 out.skipped += 1;
-                out.first_skipped.get_or_insert((i + 2, reason));
+                out.first_skipped.get_or_insert((line, reason));
             }
-            Err(reason) => {
-                return Err(SampleError::Row {
-                    line: i + 2,
-                    reason,
-                });
-            }
+            Err(reason) => return Err(SampleError::Row { line, reason }),
         }
     }
     Ok(out)
 }
 
-/// A number; only `t` is checked here ([`crate::input::check_sample_time`]). A non-finite or impossible channel value parses, and
-/// is then refused as a sample by [`super::validity::check_raw`] (skipped and counted by the
-/// caller), the same rule as everywhere else.
-fn parse_field(cell: &str, name: &str) -> Result<f64, String> {
-    let v: f64 = cell
-        .trim()
-        .parse()
-        .map_err(|_| format!("{name}: not a number: {cell:?}"))?;
-    if name == "t" {
-        crate::input::check_sample_time(v)?;
+/// One record as a sample. Only `t` is checked here ([`crate::input::check_sample_time`]); a
+/// non-finite or impossible channel value is refused as a sample by
+/// [`super::validity::check_raw`] (skipped and counted by the caller), the same rule as
+/// everywhere else.
+fn raw_row(
+    record: &csv::StringRecord,
+    headers: &csv::StringRecord,
+    has_sensor: bool,
+) -> Result<RawSample, String> {
+    let numeric = headers.len() - usize::from(has_sensor);
+    let found = record.len().saturating_sub(usize::from(has_sensor));
+    if record.len() != headers.len() {
+        return Err(format!("expected {numeric} numeric columns, found {found}"));
     }
-    Ok(v)
-}
-
-fn parse_raw_row(line: &str, has_sensor: bool, has_mag: bool) -> Result<RawSample, String> {
-    let mut cells: Vec<&str> = line.trim_end_matches('\r').split(',').collect();
-    let sensor = if has_sensor && !cells.is_empty() {
-        Some(cells.remove(0).trim().to_owned())
-    } else {
-        None
-    };
-    let want = if has_mag { 10 } else { 7 };
-    if cells.len() != want {
-        return Err(format!(
-            "expected {want} numeric columns, found {}",
-            cells.len()
-        ));
-    }
-    let names = ["t", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz"];
-    let mut v = [0.0; 7];
-    for (k, slot) in v.iter_mut().enumerate() {
-        *slot = parse_field(cells[k], names[k])?;
-    }
-    let mag_cells = cells.get(7..10).unwrap_or_default();
-    let mag_ut = if mag_cells.iter().all(|c| c.trim().is_empty()) {
-        None
-    } else {
-        let mut m = [0.0; 3];
-        for (k, slot) in m.iter_mut().enumerate() {
-            *slot = parse_field(mag_cells[k], names[7 + k])?;
+    let r: RawRow = record.deserialize(Some(headers)).map_err(|e| {
+        let field = match e.kind() {
+            csv::ErrorKind::Deserialize { err, .. } => err.field(),
+            _ => None,
+        };
+        match field.and_then(|i| usize::try_from(i).ok()) {
+            Some(i) => format!(
+                "{}: not a number: {:?}",
+                headers.get(i).unwrap_or("?"),
+                record.get(i).unwrap_or("")
+            ),
+            None => e.to_string(),
         }
-        Some(m)
+    })?;
+    crate::input::check_sample_time(r.t)?;
+    let mag_ut = match (r.mx, r.my, r.mz) {
+        (Some(x), Some(y), Some(z)) => Some([x, y, z]),
+        (None, None, None) => None,
+        _ => return Err("mx,my,mz: give all three or leave all three empty".into()),
     };
     Ok(RawSample {
-        sensor,
-        t_s: v[0],
-        gyro_radps: [v[1], v[2], v[3]],
-        accel_mps2: [v[4], v[5], v[6]],
+        sensor: r.sensor.filter(|_| has_sensor),
+        t_s: r.t,
+        gyro_radps: [r.gx, r.gy, r.gz],
+        accel_mps2: [r.ax, r.ay, r.az],
         mag_ut,
     })
 }
 
-/// Read a `t,qw,qx,qy,qz` CSV; `NaN` cells are kept (missing reference data).
-pub fn read_quats<R: BufRead>(reader: R) -> Result<Vec<(f64, [f64; 4])>, SampleError> {
-    let mut lines = reader.lines();
-    let header = lines.next().transpose()?.unwrap_or_default();
-    if header.trim() != "t,qw,qx,qy,qz" {
+/// One row of a quaternion CSV.
+#[derive(Debug, serde::Deserialize)]
+struct QuatRow {
+    t: f64,
+    qw: f64,
+    qx: f64,
+    qy: f64,
+    qz: f64,
+}
+
+/// Read a `t,qw,qx,qy,qz` CSV (through the `csv` crate); `NaN` cells are kept (missing
+/// reference data).
+pub fn read_quats<R: BufRead>(mut reader: R) -> Result<Vec<(f64, [f64; 4])>, SampleError> {
+    const HEADER: &str = "t,qw,qx,qy,qz";
+    let mut text = String::new();
+    reader.read_to_string(&mut text)?;
+    let mut csv = csv_reader(&text);
+    let headers = csv
+        .headers()
+        .map_err(|e| SampleError::Row {
+            line: 1,
+            reason: e.to_string(),
+        })?
+        .clone();
+    let found: Vec<&str> = headers.iter().collect();
+    if found.join(",").trim_start_matches('\u{feff}') != HEADER {
         return Err(SampleError::Header {
-            found: header,
-            expected: "t,qw,qx,qy,qz",
+            found: found.join(","),
+            expected: HEADER,
         });
     }
+    let mut lines = crate::input::LineCounter::new(text.as_bytes());
     let mut out = Vec::new();
-    for (i, line) in lines.enumerate() {
-        let line = line?;
-        if line.trim().is_empty() {
+    for record in csv.records() {
+        let bad = |line: usize, what: String| SampleError::Row {
+            line,
+            reason: format!("bad quaternion row: {what}"),
+        };
+        let record = record.map_err(|e| bad(0, e.to_string()))?;
+        if record.iter().all(str::is_empty) {
             continue;
         }
-        let v: Result<Vec<f64>, _> = line.split(',').map(|c| c.trim().parse::<f64>()).collect();
-        match v {
-            Ok(v) if v.len() == 5 => out.push((v[0], [v[1], v[2], v[3], v[4]])),
-            _ => {
-                return Err(SampleError::Row {
-                    line: i + 2,
-                    reason: format!("bad quaternion row {line:?}"),
-                });
-            }
+        let line = lines.line_at(record.position().map_or(0, csv::Position::byte));
+        if record.len() != headers.len() {
+            return Err(bad(line, format!("{} fields", record.len())));
         }
+        let r: QuatRow = record
+            .deserialize(Some(&headers))
+            .map_err(|e| bad(line, e.to_string()))?;
+        out.push((r.t, [r.qw, r.qx, r.qy, r.qz]));
     }
     Ok(out)
 }

@@ -151,7 +151,7 @@ fn parse_user_rows(
     let mut rows = Vec::with_capacity(text.len() / 40);
     let mut skipped = SkippedRows::default();
     let mut record = csv::StringRecord::new();
-    let mut lines = LineCounter::new(text.as_bytes());
+    let mut lines = crate::input::LineCounter::new(text.as_bytes());
     loop {
         let at = reader.position().byte();
         match reader.read_record(&mut record) {
@@ -170,41 +170,6 @@ fn parse_user_rows(
         }
     }
     Ok((rows, skipped))
-}
-
-/// 1-based line numbers of byte offsets, counted as the reader moves on. (The `csv` crate's
-/// own line numbers are one short after a CRLF; its byte offset of a record is at or just
-/// after the newline before it, so the lines are the newlines up to and including it.)
-struct LineCounter<'a> {
-    bytes: &'a [u8],
-    /// Offset counted up to (exclusive), and the newlines before it.
-    done: usize,
-    newlines: usize,
-}
-
-impl<'a> LineCounter<'a> {
-    fn new(bytes: &'a [u8]) -> Self {
-        LineCounter {
-            bytes,
-            done: 0,
-            newlines: 0,
-        }
-    }
-
-    /// The line of the record starting at byte `at` (offsets never decrease).
-    fn line_at(&mut self, at: u64) -> usize {
-        let end = usize::try_from(at)
-            .map_or(self.bytes.len(), |a| a + 1)
-            .min(self.bytes.len());
-        if end > self.done {
-            self.newlines += self.bytes[self.done..end]
-                .iter()
-                .filter(|b| **b == b'\n')
-                .count();
-            self.done = end;
-        }
-        self.newlines + 1
-    }
 }
 
 /// One record of a user's CSV as a row, or why it is not one.
