@@ -4,8 +4,8 @@
 //!
 //! | module | owns |
 //! |---|---|
-//! | [`engine`] | the session engine every front-end drives: source events → pipeline → output frames → sinks |
-//! | [`pipeline`] | the live processing chain: samples → orientation → calibration → kinematics |
+//! | [`engine`] | the session engine every front-end drives: source events → the chain → output frames → sinks; the calibration lifecycle, health, set-up; its one status every reader reads |
+//! | [`pipeline`] | the signal chain: per-sensor orientation → heading correction → the calibration it is given → kinematics |
 //! | [`protocol`] | wire formats: pure incremental decoders (and the frame encoder) |
 //! | [`acquisition`] | sources (serial port, simulator, replay), health counters, the acquisition thread |
 //! | [`sim`] | the built-in simulated subject: motion script, sensor model, wire bytes |

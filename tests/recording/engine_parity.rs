@@ -1,6 +1,8 @@
 //! One engine: for every orientation source (board quaternions, host 6-axis, host 9-axis), what
-//! the live monitor computed, what a replay of the recording shows and what an export writes
-//! agree within 3° on every angle outside its singular poses (in practice within 0.05°), and the
+//! the live monitor computed, what a replay of the recording shows and what a causal export
+//! writes agree within 0.1° on every angle outside its singular poses (measured: ≤ 0.052°), the
+//! default export (the elbow heading correction smoothed forward and backward) within 0.5°
+//! (measured: ≤ 0.29°), and the
 //! live angles are within 2° of the simulated subject's truth on shoulder elevation and elbow
 //! flexion, within 3° on the plane and the rotations where they are conditioned. The recording starts after the calibration, in
 //! the middle of the motion, so it must carry the calibration in force and the host filters'
@@ -15,8 +17,12 @@ use armcap::engine::{Engine, EngineCommand, EngineOptions, OutputFrame};
 use armcap::fusion::Mode;
 use armcap::recording::session::Session;
 
-/// Agreement between live, replay and export, degrees.
-const AGREE_DEG: f64 = 3.0;
+/// Agreement between live, replay and the causal export, degrees.
+const AGREE_DEG: f64 = 0.1;
+/// Agreement between live and the smoothed export (a different, better estimate), degrees.
+const AGREE_SMOOTHED_DEG: f64 = 0.5;
+/// Agreement with the simulator's truth where an angle is conditioned, degrees.
+const TRUTH_CONDITIONED_DEG: f64 = 3.0;
 /// Agreement with the simulator's truth, degrees.
 const TRUTH_DEG: f64 = 2.0;
 /// Seconds recorded.
@@ -183,17 +189,17 @@ fn check(mode: Mode) {
     let n = run.live.len();
     assert!(n as f64 > RECORD_S * 90.0, "{mode}: {n} live frames");
     let others = [
-        ("export --causal", &export),
-        ("export (smoothed)", &smoothed),
-        ("replay", &replayed),
+        ("export --causal", &export, AGREE_DEG),
+        ("export (smoothed)", &smoothed, AGREE_SMOOTHED_DEG),
+        ("replay", &replayed, AGREE_DEG),
     ];
-    for (name, other) in others {
+    for (name, other, bound) in others {
         let (w, matched) = compare(&run.live, other);
         assert!(
             matched as f64 > n as f64 * 0.97,
             "{mode} {name}: {matched}/{n} instants"
         );
-        assert!(w < AGREE_DEG, "{mode}: live vs {name} {w:.2}°");
+        assert!(w < bound, "{mode}: live vs {name} {w:.3}° (bound {bound}°)");
         println!("{mode}: live vs {name}: worst {w:.3}° over {matched} frames");
     }
     // Elevation and elbow flexion are defined everywhere (the issue's own measure); the plane
@@ -215,7 +221,10 @@ fn check(mode: Mode) {
         core < TRUTH_DEG,
         "{mode}: elevation/elbow {core:.2}° off the truth"
     );
-    assert!(rest < AGREE_DEG, "{mode}: {rest:.2}° off the truth");
+    assert!(
+        rest < TRUTH_CONDITIONED_DEG,
+        "{mode}: {rest:.2}° off the truth"
+    );
 }
 
 #[test]
