@@ -140,8 +140,9 @@ pub struct ElbowView {
 /// The shoulder drift detector's figures.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ShoulderView {
-    /// Expected torso/upper-arm heading error by now, degrees (plane and rotation).
-    pub expected_deg: f64,
+    /// How far the torso/upper-arm heading may have drifted by now, degrees (plane and
+    /// rotation).
+    pub bound_deg: f64,
     /// A heading reset (`h`) is due.
     pub reset_due: bool,
 }
@@ -221,6 +222,8 @@ pub struct CalibrationView {
     pub quality: String,
     /// Warnings the current calibration's solve raised.
     pub warnings: usize,
+    /// The calibration in force never saw the arm sensors' headings: `c` is needed, not `h`.
+    pub needs_full: bool,
     /// Heading mode (`shared` / `independent`).
     pub heading_mode: String,
     /// A guided calibration in progress.

@@ -585,8 +585,18 @@ impl Engine {
                 names.join(", ")
             )));
         }
-        if req == CalibrationRequest::HeadingReset && self.calibrations.current().is_none() {
-            return Effects::reply(Err("heading reset needs a calibration first".into()));
+        if req == CalibrationRequest::HeadingReset {
+            let Some(current) = self.calibrations.current() else {
+                return Effects::reply(Err("heading reset needs a calibration first".into()));
+            };
+            if current.calibration.quality.heading_unobservable {
+                return Effects::reply(Err(
+                    "a heading reset re-solves the headings from a T-pose, which cannot see the \
+                     arm sensors' headings with independent headings: calibrate with c (T-pose \
+                     then N-pose)"
+                        .into(),
+                ));
+            }
         }
         if req == CalibrationRequest::Cancel
             && let Some(fx) = self.cancel_setup()

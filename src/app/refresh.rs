@@ -68,7 +68,7 @@ impl App {
                 needs_motion: e.needs_motion,
             }),
             shoulder: h.shoulder.map(|s| ShoulderView {
-                expected_deg: s.expected_deg,
+                bound_deg: s.bound_deg,
                 reset_due: s.reset_due,
             }),
         };
@@ -149,6 +149,7 @@ impl App {
         c.kind = st.kind.map_or(String::new(), |k| k.label().into());
         c.quality = st.quality.clone().unwrap_or_default();
         c.warnings = st.solve_warnings.len();
+        c.needs_full = st.headings_unobservable;
         c.guided = st.guided.as_ref().and_then(guided_view);
         if let Some(mag) = &st.magnetometer {
             c.guided = Some(mag_view(mag, s));

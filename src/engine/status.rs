@@ -205,6 +205,9 @@ pub struct CalibrationStatus {
     /// When the calibration in force was made, session time, s.
     #[serde(serialize_with = "round3_opt")]
     pub made_at_s: Option<f64>,
+    /// The calibration in force could not see the arm sensors' headings (a T-pose only with
+    /// independent headings): a heading reset cannot help, `c` (T+N) can.
+    pub headings_unobservable: bool,
     /// The guided capture: running, or its result while recent.
     pub guided: Option<GuidedStatus>,
     /// The magnetometer capture while it runs.
@@ -475,16 +478,21 @@ pub struct ElbowStatus {
 /// The shoulder's heading drift.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ShoulderStatus {
-    /// Expected torso/upper-arm heading error by now, °.
+    /// Expected (RMS) torso/upper-arm heading error by now, °.
     #[serde(serialize_with = "round1")]
     pub expected_deg: f64,
     /// Time since the shoulder's headings were set, s.
     #[serde(serialize_with = "round1")]
     pub since_reset_s: f64,
-    /// Time for a heading reset.
+    /// The bound matters and a heading reset would fix it (not for a calibration whose arm
+    /// headings were never seen: that needs `c`).
     pub reset_due: bool,
     /// Always false: elevation is measured from vertical, which no heading error moves.
     pub elevation_affected: bool,
+    /// How far the torso/upper-arm heading may have drifted by now (a two-sigma bound that
+    /// follows the elbow's measured drift), °.
+    #[serde(serialize_with = "round1")]
+    pub bound_deg: f64,
 }
 
 /// The recording object.

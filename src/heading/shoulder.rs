@@ -1,19 +1,22 @@
-//! Shoulder heading drift detector: how far the torso/upper-arm heading has probably drifted
-//! since it was last set, and when a heading reset (`h`) is due.
+//! Shoulder heading drift bound: how far the torso/upper-arm heading may have drifted since it
+//! was last set, and when a heading reset (`h`) is worth asking for.
 //!
-//! The shoulder is a 3-DOF joint: no constraint ties the upper-arm sensor's heading to the
-//! torso's, so the drift between them cannot be measured from the motion. It moves the shoulder
-//! plane and rotation by about the drift angle (plane with the arm raised, rotation with the arm
-//! hanging). Elevation is an angle from the torso's long axis: with the torso upright that axis
-//! is vertical and elevation is immune; a leaning torso lets it err by at most twice the lean.
+//! The shoulder is a 3-DOF joint: no constraint of the orientations alone ties the upper-arm
+//! sensor's heading to the torso's. Its drift moves the shoulder plane and rotation by about the
+//! drift angle; elevation is an angle from the torso's long axis and is immune (a leaning torso
+//! lets it err by at most twice the lean).
 //!
-//! What *is* measured is the drift between the upper-arm and forearm sensors (the elbow filter's
-//! δ). Model: over the time since the reset each sensor's heading drifts by an independent
-//! amount of spread σ (the sensors are of one kind). Then the elbow pair's drift `e` and the
-//! shoulder pair's drift `s` share the upper-arm sensor: `s | e` has mean `−e/2` and variance
-//! `1.5 σ²`, so `E[s² | e] = e²/4 + 1.5 σ²`, with σ² estimated from `e` (whose variance is
-//! `2σ²`) and a prior per-sensor rate. The detector reports the square root: an expectation, not
-//! a measurement (a 6-axis shoulder can drift far while the elbow pair happens not to).
+//! What *is* measured is the drift between the upper-arm and forearm sensors: the elbow filter's
+//! offset `e` since the reset, known to `σ_e`. Model: each sensor's heading drifts at its own
+//! rate, of spread `σ` (the sensors are of one kind), over the time `T` since the reset. The
+//! elbow pair and the shoulder pair share the upper-arm sensor, so the shoulder's drift `s`
+//! given `e` has mean `−e/2` and spread `√1.5 · σ · T`. The spread of the rates is what the
+//! elbow measures: the pair's rate is `r = e/T ± σ_e/T`, so `σ² = r²/2 + (σ_e/T)²` once that is
+//! known better than the prior (`σ_e/T` below [`ShoulderDriftSettings::prior_rate_deg_per_min`]),
+//! the prior before. The bound is `|e|/2 + k · √1.5 · σ · T` with `k` =
+//! [`ShoulderDriftSettings::bound_sigmas`]: a drift-free pair of arm sensors keeps it small, a
+//! drifting one makes it grow, and it is the bound the operator reads ("may have drifted by up
+//! to N°"), only when it exceeds [`ShoulderDriftSettings::reset_due_deg`].
 //!
 //! Owns only this bookkeeping; the measurement comes from [`super::ElbowHeading`].
 
@@ -23,21 +26,21 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ShoulderDriftSettings {
-    /// Say a heading reset is due when the expected shoulder heading error exceeds this, °.
+    /// Say a heading reset is due when the bound exceeds this, °.
     pub reset_due_deg: f64,
-    /// Typical drift rate of one 6-axis sensor (spread of the per-sensor rates), °/min.
+    /// Spread of one 6-axis sensor's drift rate before the elbow has measured one, °/min.
     pub prior_rate_deg_per_min: f64,
-    /// Weight of that prior against the elbow's measured drift, in measurements, 1.
-    pub prior_weight: f64,
+    /// Standard deviations the bound reaches, 1 (2: about 95 %).
+    pub bound_sigmas: f64,
 }
 
 impl ShoulderDriftSettings {
-    /// 5° reset threshold; 5 °/min prior (a DMP after warm-up drifts ≈1–10 °/min) with the
-    /// weight of one measurement.
+    /// 5° reset threshold; 5 °/min prior (a DMP after warm-up drifts ≈1–10 °/min); a
+    /// two-sigma bound.
     pub const DEFAULT: ShoulderDriftSettings = ShoulderDriftSettings {
         reset_due_deg: 5.0,
         prior_rate_deg_per_min: 5.0,
-        prior_weight: 1.0,
+        bound_sigmas: 2.0,
     };
 }
 
@@ -54,21 +57,33 @@ pub struct ShoulderDriftStatus {
     pub since_reset_s: f64,
     /// Relative drift the elbow pair showed over the same time, degrees.
     pub elbow_drift_deg: f64,
-    /// Expected (root-mean-square) heading error between torso and upper arm by now, degrees:
-    /// shoulder plane and rotation may be off by about this much; elevation is not affected.
+    /// Expected (root-mean-square) heading error between torso and upper arm by now, degrees.
     pub expected_deg: f64,
-    /// `expected_deg` is above the threshold: ask for a heading reset (`h`).
+    /// How far it may have drifted (the bound), degrees: shoulder plane and rotation may be off
+    /// by up to this much; elevation is not affected.
+    pub bound_deg: f64,
+    /// The bound is above the threshold: ask for a heading reset (`h`).
     pub reset_due: bool,
 }
 
-/// The detector. Call [`ShoulderDrift::reset`] whenever the shoulder's headings are set, then
-/// [`ShoulderDrift::update`] with the elbow filter's current offset.
+/// The elbow filter's figures the bound follows.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Measured {
+    /// Time, s.
+    t_s: f64,
+    /// Elbow offset and its standard deviation, rad.
+    offset_rad: f64,
+    sigma_rad: f64,
+}
+
+/// The bound. Call [`ShoulderDrift::reset`] whenever the shoulder's headings are set, then
+/// [`ShoulderDrift::update`] with the elbow filter's current figures.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShoulderDrift {
     settings: ShoulderDriftSettings,
     /// (time, elbow offset) when the headings were last set.
     reference: Option<(f64, f64)>,
-    latest: Option<(f64, f64)>,
+    latest: Option<Measured>,
 }
 
 impl ShoulderDrift {
@@ -85,7 +100,7 @@ impl ShoulderDrift {
     /// elbow filter's offset then (0 right after a calibration).
     pub fn reset(&mut self, t_s: f64, elbow_offset_rad: f64) {
         self.reference = Some((t_s, elbow_offset_rad));
-        self.latest = Some((t_s, elbow_offset_rad));
+        self.latest = None;
     }
 
     /// Forget the reference (no calibration).
@@ -94,28 +109,48 @@ impl ShoulderDrift {
         self.latest = None;
     }
 
-    /// Note the elbow filter's offset at `t_s`.
-    pub fn update(&mut self, t_s: f64, elbow_offset_rad: f64) {
-        if self.reference.is_some() && t_s.is_finite() && elbow_offset_rad.is_finite() {
-            self.latest = Some((t_s, elbow_offset_rad));
+    /// Note the elbow filter's offset and its standard deviation (rad) at `t_s`.
+    pub fn update(&mut self, t_s: f64, elbow_offset_rad: f64, elbow_sigma_rad: f64) {
+        let finite = [t_s, elbow_offset_rad, elbow_sigma_rad]
+            .iter()
+            .all(|v| v.is_finite());
+        if self.reference.is_some() && finite {
+            self.latest = Some(Measured {
+                t_s,
+                offset_rad: elbow_offset_rad,
+                sigma_rad: elbow_sigma_rad,
+            });
         }
     }
 
     /// The estimate now, if there is a reference.
     pub fn status(&self) -> Option<ShoulderDriftStatus> {
-        let ((t0, d0), (t1, d1)) = (self.reference?, self.latest?);
-        let since = (t1 - t0).max(0.0);
-        let elbow = (d1 - d0).to_degrees();
+        let (t0, d0) = self.reference?;
         let s = &self.settings;
-        let prior = s.prior_rate_deg_per_min * since / 60.0;
-        let spread_sq =
-            (s.prior_weight * prior * prior + elbow * elbow / 2.0) / (s.prior_weight + 1.0);
-        let expected = (elbow * elbow / 4.0 + 1.5 * spread_sq).sqrt();
+        let (since, elbow, spread) = match self.latest {
+            Some(m) => {
+                let since = (m.t_s - t0).max(0.0);
+                let elbow = (m.offset_rad - d0).to_degrees();
+                let minutes = since / 60.0;
+                let rate_sigma = m.sigma_rad.to_degrees() / minutes;
+                let spread = if rate_sigma <= s.prior_rate_deg_per_min {
+                    let rate = elbow / minutes;
+                    (rate * rate / 2.0 + rate_sigma * rate_sigma).sqrt()
+                } else {
+                    s.prior_rate_deg_per_min
+                };
+                (since, elbow, spread)
+            }
+            None => (0.0, 0.0, s.prior_rate_deg_per_min),
+        };
+        let sd = 1.5f64.sqrt() * spread * since / 60.0;
+        let bound = elbow.abs() / 2.0 + s.bound_sigmas * sd;
         Some(ShoulderDriftStatus {
             since_reset_s: since,
             elbow_drift_deg: elbow,
-            expected_deg: expected,
-            reset_due: expected > s.reset_due_deg,
+            expected_deg: (elbow * elbow / 4.0 + sd * sd).sqrt(),
+            bound_deg: bound,
+            reset_due: bound > s.reset_due_deg,
         })
     }
 }
@@ -125,18 +160,38 @@ mod tests {
     use super::*;
 
     #[test]
-    fn expectation_follows_the_elbow_drift_and_the_prior() {
+    fn a_drift_free_elbow_keeps_the_bound_small_and_a_drifting_one_asks_for_h() {
         let mut d = ShoulderDrift::new(ShoulderDriftSettings::DEFAULT);
         assert!(d.status().is_none());
         d.reset(10.0, 0.1);
         let s = d.status().expect("status");
-        assert_eq!((s.expected_deg, s.reset_due), (0.0, false));
-        d.update(70.0, 0.1 + 8f64.to_radians());
+        assert_eq!((s.bound_deg, s.reset_due), (0.0, false));
+        // Ten minutes of an elbow pair that does not drift, its offset known to ±0.3°: the
+        // pair's rate is 0 ± 0.03 °/min.
+        let sigma = 0.3f64.to_radians();
+        d.update(610.0, 0.1, sigma);
         let s = d.status().expect("status");
-        let spread_sq = (5.0f64.powi(2) + 32.0) / 2.0;
-        assert!((s.expected_deg - (16.0 + 1.5 * spread_sq).sqrt()).abs() < 1e-9);
-        assert!(s.reset_due && (s.elbow_drift_deg - 8.0).abs() < 1e-9);
-        d.reset(70.0, 0.1 + 8f64.to_radians());
+        let bound = 2.0 * 1.5f64.sqrt() * (0.3 / 10.0) * 10.0;
+        assert!((s.bound_deg - bound).abs() < 1e-9, "{s:?}");
+        assert!(
+            !s.reset_due,
+            "no h for a subject that does not drift: {s:?}"
+        );
+        // The same ten minutes with the pair drifting 4 °/min: 40° of elbow drift.
+        d.update(610.0, 0.1 + 40f64.to_radians(), sigma);
+        let s = d.status().expect("status");
+        let sd = 1.5f64.sqrt() * (8.0f64 + 0.03f64.powi(2)).sqrt() * 10.0;
+        assert!((s.bound_deg - (20.0 + 2.0 * sd)).abs() < 1e-9, "{s:?}");
+        assert!(s.reset_due);
+        // While the elbow knows less than the prior (a second after the reset, ±3°: ±180 °/min),
+        // the prior spread applies.
+        d.reset(0.0, 0.0);
+        d.update(1.0, 0.0, 3f64.to_radians());
+        let s = d.status().expect("status");
+        let prior = 2.0 * 1.5f64.sqrt() * 5.0 / 60.0;
+        assert!((s.bound_deg - prior).abs() < 1e-9, "{s:?}");
+        // A heading reset starts over.
+        d.reset(60.0, 0.0);
         assert!(!d.status().expect("status").reset_due);
     }
 }

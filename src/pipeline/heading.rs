@@ -143,8 +143,8 @@ impl HeadingState {
             rates_segment_radps: rates,
         };
         self.elbow.update(t_s, &input);
-        self.shoulder
-            .update(t_s, self.elbow.correction().offset_rad);
+        let c = self.elbow.correction();
+        self.shoulder.update(t_s, c.offset_rad, c.sigma_rad);
     }
 
     /// Turn the forearm's world frame by the current estimate (no-op when off or uncalibrated).

@@ -70,7 +70,10 @@ pub fn heading_line(h: &HeadingView) -> Option<(String, Level)> {
         if s.reset_due {
             level = Level::Warn;
         }
-        format!(" · shoulder ~{:.0}°", s.expected_deg)
+        format!(
+            " · shoulder may have drifted ≤ {:.0}° (elevation unaffected)",
+            s.bound_deg
+        )
     });
     Some((
         format!(" heading: {elbow}{} ", shoulder.unwrap_or_default()),

@@ -79,8 +79,9 @@ fn calibration_field(app: &App, theme: &Theme) -> Field {
         1 => (", 1 warning".into(), Level::Warn),
         n => (format!(", {n} warnings"), Level::Warn),
     };
+    let remedy = if cal.needs_full { ": press c" } else { "" };
     let text = format!(
-        "cal {} {} ago{warned}{}",
+        "cal {} {} ago{warned}{}{remedy}",
         cal.kind,
         age(app.now_s - at),
         restored_hint(app)
@@ -112,12 +113,10 @@ fn fields(app: &App, theme: &Theme) -> Vec<Field> {
     }
     v.push(calibration_field(app, theme));
     if let Some(s) = app.heading.shoulder.filter(|s| s.reset_due) {
-        // Plane and rotation carry the torso/upper-arm heading error; elevation does not.
-        let text = format!(
-            "shoulder heading ~{:.0}° off: press h (elevation unaffected)",
-            s.expected_deg
-        );
-        v.push(field(text, theme.level(Level::Warn), 3));
+        // Plane and rotation carry the torso/upper-arm heading error; elevation does not (the
+        // filter pane says so). Short enough to keep beside the link at 80 columns.
+        let text = format!("shoulder may have drifted up to {:.0}°: h", s.bound_deg);
+        v.push(field(text, theme.level(Level::Warn), 2));
     }
     let heading = format!("heading {}", app.calibration.heading_mode);
     v.push(field(heading, Style::default(), 6));

@@ -78,3 +78,70 @@ fn a_tpose_alone_is_tens_of_degrees_off_with_independent_headings_and_fine_with_
         "shared: {shared_max:.1?}"
     );
 }
+
+/// The header's first line at 120 columns.
+fn header(h: &Harness) -> String {
+    let mut t = ratatui::Terminal::new(ratatui::backend::TestBackend::new(120, 40)).expect("t");
+    t.draw(|f| armcap::ui::render(f, &h.app)).expect("draw");
+    let buf = t.backend().buffer().clone();
+    (0..120).map(|x| buf[(x, 0)].symbol().to_string()).collect()
+}
+
+/// Run `req` to the end; true when it changed the calibration.
+fn finish(h: &mut Harness, req: CalibrationRequest) -> bool {
+    let before = h.engine().calibration_changes();
+    let fx = h.sim.command(armcap::engine::EngineCommand::Calibrate(req));
+    if matches!(fx.reply, Some(Err(_))) {
+        return false;
+    }
+    let deadline = h.now_s + CALIBRATION_TIMEOUT_S;
+    while h.engine().calibration_changes() == before {
+        assert!(h.now_s < deadline, "{req:?} never finished");
+        let t = h.now_s + SAMPLE_S;
+        h.run_until(t);
+    }
+    true
+}
+
+#[test]
+fn after_a_tpose_alone_with_independent_headings_the_screen_asks_for_c_and_h_is_refused() {
+    // `h` re-solves the headings from a T-pose; with independent headings a T-pose cannot see
+    // the arm sensors' headings, so following "press h" here would keep a wrong calibration.
+    let mut h = Harness::new(&Config::default());
+    h.run_until(1.0);
+    assert!(finish(&mut h, CalibrationRequest::TPoseOnly));
+    h.refresh();
+    let now = h.now_s;
+    let status = serde_json::to_value(h.engine().status(now)).expect("json");
+    assert_eq!(
+        status["calibration"]["headings_unobservable"], true,
+        "{status}"
+    );
+    assert_eq!(
+        status["heading_correction"]["shoulder"]["reset_due"], false,
+        "{status}"
+    );
+    let line = header(&h);
+    assert!(line.contains("press c"), "{line}");
+    assert!(!line.contains(": h"), "{line}");
+
+    let before = h.engine().calibration_changes();
+    let fx = h.sim.command(armcap::engine::EngineCommand::Calibrate(
+        CalibrationRequest::HeadingReset,
+    ));
+    let Some(Err(why)) = &fx.reply else {
+        panic!("h after a T-pose alone was accepted: {:?}", fx.reply)
+    };
+    assert!(why.to_string().contains("calibrate with c"), "{why}");
+    h.run_until(h.now_s + 5.0);
+    assert_eq!(h.engine().calibration_changes(), before, "nothing changed");
+
+    // After T-pose then N-pose the headings are seen: the header drops "press c", h works.
+    assert!(finish(&mut h, CalibrationRequest::Guided));
+    h.refresh();
+    assert!(!header(&h).contains("press c"), "{}", header(&h));
+    assert!(
+        finish(&mut h, CalibrationRequest::HeadingReset),
+        "h after c"
+    );
+}

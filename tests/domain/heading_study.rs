@@ -352,7 +352,7 @@ struct ShoulderFigures {
     /// elevation.
     rms: [f64; 3],
     /// True torso/upper-arm heading drift since calibration at the end, and the detector's
-    /// expectation then (never reset), degrees.
+    /// bound then (never reset), degrees.
     end_drift: [f64; 2],
     /// Prompts when every prompt is obeyed at once (a perfect heading reset).
     prompts: usize,
@@ -372,8 +372,8 @@ fn shoulder_figures(s: &Session, corr: &[Correction]) -> ShoulderFigures {
     let (mut sq, mut n) = ([0.0; 3], 0usize);
     for (j, c) in corr.iter().enumerate() {
         let k = from + j;
-        never.update(s.t_s[k], c.offset_rad);
-        obeyed.update(s.t_s[k], c.offset_rad);
+        never.update(s.t_s[k], c.offset_rad, c.sigma_rad);
+        obeyed.update(s.t_s[k], c.offset_rad, c.sigma_rad);
         let since = (pair(k) - pair(reference)).to_degrees().abs();
         if obeyed.status().is_some_and(|d| d.reset_due) {
             out.prompts += 1;
@@ -397,7 +397,7 @@ fn shoulder_figures(s: &Session, corr: &[Correction]) -> ShoulderFigures {
     let last = s.t_s.len() - 1;
     out.end_drift = [
         (pair(last) - pair(from)).to_degrees().abs(),
-        never.status().map_or(0.0, |d| d.expected_deg),
+        never.status().map_or(0.0, |d| d.bound_deg),
     ];
     out
 }
@@ -550,7 +550,7 @@ fn print_session_row(spec: &Spec, v: Variant, sc: &Scores) {
 fn print_shoulder_table(shoulder: &[ShoulderFigures]) {
     println!(
         "\n| session | shoulder plane / rotation / elevation RMS, uncorrected | true shoulder \
-         drift at 10 min / detector's expectation | prompts (obeyed) | worst drift at a prompt |"
+         drift at 10 min / detector's bound | prompts (obeyed) | worst drift at a prompt |"
     );
     println!("|---|---|---|---|---|");
     for (i, f) in shoulder.iter().enumerate() {

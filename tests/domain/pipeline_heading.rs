@@ -233,26 +233,31 @@ fn a_new_calibration_starts_the_correction_again() {
 /// clears the prompt.
 #[test]
 fn the_screen_shows_the_correction_and_asks_for_a_heading_reset_when_due() {
-    let screen = |h: &Harness| {
-        let backend = ratatui::backend::TestBackend::new(200, 50);
+    let sized = |h: &Harness, w: u16, rows: u16| {
+        let backend = ratatui::backend::TestBackend::new(w, rows);
         let mut t = ratatui::Terminal::new(backend).expect("terminal");
         t.draw(|f| armcap::ui::render(f, &h.app)).expect("draw");
         format!("{}", t.backend())
     };
+    let screen = |h: &Harness| sized(h, 200, 50);
     let mut h = calibrated(&drifting(HeadingCorrection::Elbow));
     h.refresh();
     let first = screen(&h);
     assert!(first.contains("heading: elbow δ"), "{first}");
-    assert!(!first.contains("press h"), "{first}");
+    assert!(!first.contains("may have drifted up to"), "{first}");
     let t = h.now_s;
     h.run_until(t + 90.0);
     h.refresh();
     let due = screen(&h);
     let header = due.lines().next().expect("header");
     assert!(
-        header.contains("off: press h (elevation unaffected)"),
+        header.contains("shoulder may have drifted up to") && header.contains("°: h"),
         "{header}"
     );
+    // At 80×24 too: the field ranks beside the link state.
+    let small = sized(&h, 80, 24);
+    let header = small.lines().next().expect("header");
+    assert!(header.contains("drifted up to"), "{small}");
     let status = h.pipeline().heading_correction_status();
     let elbow = status.elbow.expect("elbow");
     let shown = format!("δ {:+.1}° ±{:.1}°", elbow.offset_deg, elbow.sigma_deg);
@@ -262,7 +267,38 @@ fn the_screen_shows_the_correction_and_asks_for_a_heading_reset_when_due() {
     h.refresh();
     let after = screen(&h);
     assert!(
-        !after.lines().next().expect("header").contains("press h"),
+        !after
+            .lines()
+            .next()
+            .expect("header")
+            .contains("drifted up to"),
         "{after}"
     );
+}
+
+/// A subject whose sensors do not drift is never asked for a heading reset: the shoulder's
+/// bound follows the elbow's measured drift (none) instead of a prior that grows with time, and
+/// stays small for ten minutes. The same bound grows past the threshold when the sensors drift
+/// (the test above).
+#[test]
+fn a_drift_free_subject_is_never_asked_for_a_heading_reset() {
+    let mut cfg = Config::default();
+    cfg.calibration.heading_correction = Some(HeadingCorrection::Elbow);
+    let mut h = calibrated(&cfg);
+    let start = h.now_s;
+    let mut worst: f64 = 0.0;
+    while h.now_s < start + 600.0 {
+        h.run_until(h.now_s + 5.0);
+        let s = h.sim.engine.status(h.now_s);
+        let shoulder = s.heading_correction.shoulder.expect("the shoulder's bound");
+        worst = worst.max(shoulder.bound_deg);
+        assert!(
+            !shoulder.reset_due,
+            "asked for h at {:.0} s: {shoulder:?}",
+            h.now_s - start
+        );
+        assert!(!h.app.heading.shoulder.is_some_and(|v| v.reset_due));
+    }
+    println!("drift-free subject: largest shoulder bound in 10 min {worst:.2}°");
+    assert!(worst < 5.0, "bound {worst:.2}°");
 }

@@ -14,7 +14,6 @@ use crate::calibration::Phase;
 use crate::engine::Engine;
 use crate::fusion::Mode;
 use crate::kinematics::{ArmState, Segment, quat_to_wxyz};
-use crate::pipeline::Pipeline;
 
 impl Engine {
     /// The session at `now_s` (session time): the one value every reader reads.
@@ -27,7 +26,7 @@ impl Engine {
             calibration: calibration_status(self, now_s),
             angles: p.output().map(|o| measured_angles(now_s, &o)),
             filter: Keyed(filter_statuses(self, now_s)),
-            heading_correction: heading_status(p),
+            heading_correction: heading_status(self),
             sim_angles: self.truth().map(|(t, v)| AnglesStatus::from_values(t, v)),
             recording: self.recording().map(|(dir, st)| RecordingStatus {
                 dir: dir.display().to_string(),
@@ -132,6 +131,7 @@ fn calibration_status(engine: &Engine, now_s: f64) -> CalibrationStatus {
         }),
         solve_warnings: q.map(|q| q.warnings.clone()).unwrap_or_default(),
         made_at_s: current.as_ref().map(|c| c.at_s),
+        headings_unobservable: q.is_some_and(|q| q.heading_unobservable),
         guided: guided_status(&phase, cals.countdown_s(), since),
         magnetometer: engine.mag_capture().map(|cap| MagStatus {
             elapsed_s: cap.elapsed_s(now_s),
@@ -244,8 +244,11 @@ fn board_phase(e: &Engine, segment: Segment, now_s: f64) -> FilterPhase {
     }
 }
 
-fn heading_status(p: &Pipeline) -> HeadingStatus {
-    let st = p.heading_correction_status();
+fn heading_status(engine: &Engine) -> HeadingStatus {
+    let st = engine.pipeline().heading_correction_status();
+    let unobservable = engine
+        .calibration()
+        .is_some_and(|c| c.calibration.quality.heading_unobservable);
     let on = st.mode == crate::heading::HeadingCorrection::Elbow;
     HeadingStatus {
         mode: st.mode,
@@ -261,8 +264,9 @@ fn heading_status(p: &Pipeline) -> HeadingStatus {
         shoulder: st.shoulder.map(|s| ShoulderStatus {
             expected_deg: s.expected_deg,
             since_reset_s: s.since_reset_s,
-            reset_due: s.reset_due,
+            reset_due: s.reset_due && !unobservable,
             elevation_affected: false,
+            bound_deg: s.bound_deg,
         }),
     }
 }
