@@ -264,8 +264,20 @@ fn osc_arrives(args: &[&str]) -> Result<(), String> {
     }
 }
 
+/// The report of a headless run of `prefix` with the probes' defaults only.
+fn default_report(prefix: &[&str]) -> Result<Value, String> {
+    report_with(prefix, &[])
+}
+
+/// Probes a flag of the monitor (`prefix` is `["monitor"]` or nothing for the bare `armcap`),
+/// group by group.
 fn monitor_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), String> {
-    let base = || report_with(prefix, &[]);
+    monitor_source_probe(prefix, flag)
+}
+
+/// Probes the monitor's flags that choose its input: configuration, port, protocol, run
+/// length, replay; hands any other flag to [`monitor_calibration_probe`].
+fn monitor_source_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), String> {
     match flag {
         "config" => {
             let v = report_with(prefix, &["--config", s(&fixture().host6d)])?;
@@ -281,7 +293,7 @@ fn monitor_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), Stri
             let v = report_with(prefix, &["--protocol", "text"])?;
             differ(
                 v["link"]["frames"].clone(),
-                base()?["link"]["frames"].clone(),
+                default_report(prefix)?["link"]["frames"].clone(),
                 "frames",
             )
         }
@@ -291,65 +303,6 @@ fn monitor_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), Stri
             (t < 1.0)
                 .then_some(())
                 .ok_or(format!("t {t} after --duration 0.3"))
-        }
-        "heading" => {
-            let v = report_with(prefix, &["--heading", "shared"])?;
-            differ(
-                &v["calibration"]["heading"],
-                &base()?["calibration"]["heading"],
-                "heading",
-            )
-        }
-        "side" => {
-            let v = report_with(prefix, &["--side", "left"])?;
-            differ(
-                &v["calibration"]["side"],
-                &base()?["calibration"]["side"],
-                "side",
-            )
-        }
-        "osc" => {
-            let mut a: Vec<&str> = prefix.to_vec();
-            a.extend([
-                "--headless",
-                "--config",
-                CONFIG,
-                "--port",
-                "sim",
-                "--duration",
-                "1.5",
-            ]);
-            osc_arrives(&a)
-        }
-        "calibrate" => {
-            let v = report_with(prefix, &["--calibrate", "guided"])?;
-            differ(
-                &v["calibration"]["state"],
-                &Value::from("none"),
-                "calibration state",
-            )
-        }
-        "headless" => {
-            let mut a: Vec<&str> = prefix.to_vec();
-            a.extend(args_with(&LIVE, &[]));
-            refused(&run(&a), "--headless")
-        }
-        "fps" => refused(&headless(prefix, &["--fps", "10"]), "--fps"),
-        "heading_correction" => {
-            let v = report_with(prefix, &["--heading-correction", "off"])?;
-            differ(
-                &v["heading_correction"]["mode"],
-                &Value::from("elbow"),
-                "mode",
-            )
-        }
-        "lsl" => {
-            let o = headless(prefix, &["--config", s(&fixture().lsl_machine), "--lsl"]);
-            ok(&o)?;
-            stderr(&o)
-                .contains("LSL: serving stream `armcap-flag-walk`")
-                .then_some(())
-                .ok_or(format!("no LSL stream: {}", stderr(&o)))
         }
         "replay" => {
             let v = report_with(prefix, &["--replay", s(&fixture().session)])?;
@@ -370,6 +323,88 @@ fn monitor_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), Stri
                 .then_some(())
                 .ok_or(format!("playhead {f:?} at ×8 vs {s1:?} at ×1"))
         }
+        other => monitor_calibration_probe(prefix, other),
+    }
+}
+
+/// Probes the monitor's calibration and heading flags; hands any other flag to
+/// [`monitor_output_probe`].
+fn monitor_calibration_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), String> {
+    match flag {
+        "heading" => {
+            let v = report_with(prefix, &["--heading", "shared"])?;
+            differ(
+                &v["calibration"]["heading"],
+                &default_report(prefix)?["calibration"]["heading"],
+                "heading",
+            )
+        }
+        "side" => {
+            let v = report_with(prefix, &["--side", "left"])?;
+            differ(
+                &v["calibration"]["side"],
+                &default_report(prefix)?["calibration"]["side"],
+                "side",
+            )
+        }
+        "calibrate" => {
+            let v = report_with(prefix, &["--calibrate", "guided"])?;
+            differ(
+                &v["calibration"]["state"],
+                &Value::from("none"),
+                "calibration state",
+            )
+        }
+        "heading_correction" => {
+            let v = report_with(prefix, &["--heading-correction", "off"])?;
+            differ(
+                &v["heading_correction"]["mode"],
+                &Value::from("elbow"),
+                "mode",
+            )
+        }
+        other => monitor_output_probe(prefix, other),
+    }
+}
+
+/// Probes the monitor's output flags: OSC, LSL, headless mode, frame rate; hands any other
+/// flag to [`monitor_subject_probe`].
+fn monitor_output_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), String> {
+    match flag {
+        "osc" => {
+            let mut a: Vec<&str> = prefix.to_vec();
+            a.extend([
+                "--headless",
+                "--config",
+                CONFIG,
+                "--port",
+                "sim",
+                "--duration",
+                "1.5",
+            ]);
+            osc_arrives(&a)
+        }
+        "headless" => {
+            let mut a: Vec<&str> = prefix.to_vec();
+            a.extend(args_with(&LIVE, &[]));
+            refused(&run(&a), "--headless")
+        }
+        "fps" => refused(&headless(prefix, &["--fps", "10"]), "--fps"),
+        "lsl" => {
+            let o = headless(prefix, &["--config", s(&fixture().lsl_machine), "--lsl"]);
+            ok(&o)?;
+            stderr(&o)
+                .contains("LSL: serving stream `armcap-flag-walk`")
+                .then_some(())
+                .ok_or(format!("no LSL stream: {}", stderr(&o)))
+        }
+        other => monitor_subject_probe(prefix, other),
+    }
+}
+
+/// Probes the monitor's subject and body flags; the last group: any other flag has no probe.
+fn monitor_subject_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), String> {
+    match flag {
         "subject" => {
             let name = subject_name();
             let v = report_with(prefix, &["--subject", &name])?;
@@ -392,27 +427,39 @@ fn monitor_probe(prefix: &'static [&'static str], flag: &str) -> Result<(), Stri
     }
 }
 
+/// `record` with the live defaults and `extra` into a fresh directory; the run and the
+/// directory.
+fn record(extra: &[&str]) -> (Output, PathBuf) {
+    let dir = path("rec");
+    let mut a = vec!["record"];
+    a.extend(args_with(&LIVE, extra));
+    a.extend(["-o", s(&dir)]);
+    let o = run(&a);
+    (o, dir)
+}
+
+/// The `meta.json` of the session in `dir`.
+fn meta(dir: &Path) -> Result<Value, String> {
+    let t = std::fs::read_to_string(dir.join("meta.json")).map_err(|e| e.to_string())?;
+    serde_json::from_str(&t).map_err(|e| e.to_string())
+}
+
+/// Probes a flag of `record`, group by group.
 fn record_probe(flag: &str) -> Result<(), String> {
-    let rec = |extra: &[&str]| {
-        let dir = path("rec");
-        let mut a = vec!["record"];
-        a.extend(args_with(&LIVE, extra));
-        a.extend(["-o", s(&dir)]);
-        let o = run(&a);
-        (o, dir)
-    };
-    let meta = |dir: &Path| -> Result<Value, String> {
-        let t = std::fs::read_to_string(dir.join("meta.json")).map_err(|e| e.to_string())?;
-        serde_json::from_str(&t).map_err(|e| e.to_string())
-    };
+    record_source_probe(flag)
+}
+
+/// Probes `record`'s flags that choose its input and output: configuration, port,
+/// protocol, run length, directory; hands any other flag to [`record_calibration_probe`].
+fn record_source_probe(flag: &str) -> Result<(), String> {
     match flag {
         "output" => {
-            let (o, dir) = rec(&[]);
+            let (o, dir) = record(&[]);
             ok(&o)?;
             meta(&dir).map(|_| ())
         }
         "config" => {
-            let (o, dir) = rec(&["--config", s(&fixture().host6d)]);
+            let (o, dir) = record(&["--config", s(&fixture().host6d)]);
             ok(&o)?;
             let m = meta(&dir)?;
             let cfg = m["config_toml"].as_str().unwrap_or_default();
@@ -420,10 +467,10 @@ fn record_probe(flag: &str) -> Result<(), String> {
                 .then_some(())
                 .ok_or("config not used".into())
         }
-        "port" => refused(&rec(&["--port", "/dev/ttyNOPE"]).0, "ttyNOPE"),
-        "baud" => refused(&rec(&["--baud", "1200"]).0, "1200"),
+        "port" => refused(&record(&["--port", "/dev/ttyNOPE"]).0, "ttyNOPE"),
+        "baud" => refused(&record(&["--baud", "1200"]).0, "1200"),
         "protocol" => {
-            let (o, dir) = rec(&["--protocol", "text"]);
+            let (o, dir) = record(&["--protocol", "text"]);
             let _ = o;
             differ(
                 meta(&dir)?["protocol"].clone(),
@@ -432,11 +479,19 @@ fn record_probe(flag: &str) -> Result<(), String> {
             )
         }
         "duration" => {
-            let (o, _) = rec(&["--duration", "0.2"]);
+            let (o, _) = record(&["--duration", "0.2"]);
             ok(&o)
         }
+        other => record_calibration_probe(other),
+    }
+}
+
+/// Probes `record`'s calibration and heading flags; hands any other flag to
+/// [`record_stream_probe`].
+fn record_calibration_probe(flag: &str) -> Result<(), String> {
+    match flag {
         "heading" => {
-            let (o, dir) = rec(&["--heading", "shared"]);
+            let (o, dir) = record(&["--heading", "shared"]);
             ok(&o)?;
             differ(
                 meta(&dir)?["heading"].clone(),
@@ -445,10 +500,35 @@ fn record_probe(flag: &str) -> Result<(), String> {
             )
         }
         "side" => {
-            let (o, dir) = rec(&["--side", "left"]);
+            let (o, dir) = record(&["--side", "left"]);
             ok(&o)?;
             differ(meta(&dir)?["side"].clone(), Value::from("right"), "side")
         }
+        "heading_correction" => {
+            let (o, dir) = record(&["--heading-correction", "off"]);
+            ok(&o)?;
+            let m = meta(&dir)?;
+            let cfg = m["config_toml"].as_str().unwrap_or_default();
+            cfg.contains("heading_correction = \"off\"")
+                .then_some(())
+                .ok_or("heading correction not in the recorded config".into())
+        }
+        "calibrate" => {
+            let (o, _) = record(&["--calibrate", "guided"]);
+            ok(&o)?;
+            stderr(&o)
+                .contains("guided calibration started")
+                .then_some(())
+                .ok_or(format!("no calibration: {}", stderr(&o)))
+        }
+        other => record_stream_probe(other),
+    }
+}
+
+/// Probes `record`'s live streams (OSC, LSL); hands any other flag to
+/// [`record_subject_probe`].
+fn record_stream_probe(flag: &str) -> Result<(), String> {
+    match flag {
         "osc" => {
             let dir = path("rec-osc");
             osc_arrives(&[
@@ -463,36 +543,26 @@ fn record_probe(flag: &str) -> Result<(), String> {
                 s(&dir),
             ])
         }
-        "heading_correction" => {
-            let (o, dir) = rec(&["--heading-correction", "off"]);
-            ok(&o)?;
-            let m = meta(&dir)?;
-            let cfg = m["config_toml"].as_str().unwrap_or_default();
-            cfg.contains("heading_correction = \"off\"")
-                .then_some(())
-                .ok_or("heading correction not in the recorded config".into())
-        }
         "lsl" => {
-            let (o, _) = rec(&["--config", s(&fixture().lsl_machine), "--lsl"]);
+            let (o, _) = record(&["--config", s(&fixture().lsl_machine), "--lsl"]);
             ok(&o)?;
             stderr(&o)
                 .contains("LSL: serving stream")
                 .then_some(())
                 .ok_or(format!("no LSL stream: {}", stderr(&o)))
         }
-        "calibrate" => {
-            let (o, _) = rec(&["--calibrate", "guided"]);
-            ok(&o)?;
-            stderr(&o)
-                .contains("guided calibration started")
-                .then_some(())
-                .ok_or(format!("no calibration: {}", stderr(&o)))
-        }
+        other => record_subject_probe(other),
+    }
+}
+
+/// Probes `record`'s subject and body flags; the last group: any other flag has no probe.
+fn record_subject_probe(flag: &str) -> Result<(), String> {
+    match flag {
         "height" | "segments" => {
             let value = if flag == "height" { "1.5" } else { "0.31,,," };
-            let (o, dir) = rec(&[&format!("--{flag}"), value]);
+            let (o, dir) = record(&[&format!("--{flag}"), value]);
             ok(&o)?;
-            let (o2, dir2) = rec(&[]);
+            let (o2, dir2) = record(&[]);
             ok(&o2)?;
             differ(
                 meta(&dir)?["segment_lengths_m"].clone(),
@@ -502,7 +572,7 @@ fn record_probe(flag: &str) -> Result<(), String> {
         }
         "subject" => {
             let name = subject_name();
-            let (o, dir) = rec(&["--subject", &name]);
+            let (o, dir) = record(&["--subject", &name]);
             ok(&o)?;
             profile(&name)?;
             differ(meta(&dir)?["subject"].clone(), Value::Null, "meta subject")
@@ -529,14 +599,28 @@ fn with_cal<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     v
 }
 
+/// The `process` output of the quaternion CSV with the fixture calibration only.
+fn process_base() -> String {
+    process(&fixture().quats, &CAL).1
+}
+
+/// `process` of the quaternion CSV with the fixture calibration and `extra` succeeds and
+/// writes something else than [`process_base`].
+fn csv_changes(extra: &[&str]) -> Result<(), String> {
+    let (o, t) = process(&fixture().quats, &with_cal(extra));
+    ok(&o)?;
+    differ(t, process_base(), &format!("{extra:?}"))
+}
+
+/// Probes a flag of `process`, group by group.
 fn process_probe(flag: &str) -> Result<(), String> {
+    process_io_probe(flag)
+}
+
+/// Probes `process`'s flags about its input and output: paths, configuration, sensor names,
+/// invalid rows; hands any other flag to [`process_calibration_probe`].
+fn process_io_probe(flag: &str) -> Result<(), String> {
     let f = fixture();
-    let base = || process(&f.quats, &CAL).1;
-    let csv_changes = |extra: &[&str]| -> Result<(), String> {
-        let (o, t) = process(&f.quats, &with_cal(extra));
-        ok(&o)?;
-        differ(t, base(), &format!("{extra:?}"))
-    };
     match flag {
         "input" | "output" => {
             let (o, t) = process(&f.quats, &CAL);
@@ -545,6 +629,36 @@ fn process_probe(flag: &str) -> Result<(), String> {
                 .then_some(())
                 .ok_or("no rows".into())
         }
+        "config" => {
+            let left = path("left.toml");
+            std::fs::write(&left, "[body]\nside = \"left\"\n").map_err(|e| e.to_string())?;
+            csv_changes(&["--config", s(&left)])
+        }
+        "sensor" => {
+            let renamed = path("renamed.csv");
+            let text = std::fs::read_to_string(&f.quats).map_err(|e| e.to_string())?;
+            std::fs::write(&renamed, text.replace(",forearm,", ",imu2,"))
+                .map_err(|e| e.to_string())?;
+            refused(&process(&renamed, &CAL).0, "imu2")?;
+            ok(&process(&renamed, &with_cal(&["--sensor", "imu2=forearm"])).0)
+        }
+        "skip_invalid" => {
+            let bad = path("bad.csv");
+            let text = std::fs::read_to_string(&f.quats).map_err(|e| e.to_string())?;
+            std::fs::write(&bad, format!("{text}5.5,torso,NaN,0,0,0\n"))
+                .map_err(|e| e.to_string())?;
+            refused(&process(&bad, &CAL).0, "not finite")?;
+            ok(&process(&bad, &with_cal(&["--skip-invalid"])).0)
+        }
+        other => process_calibration_probe(other),
+    }
+}
+
+/// Probes `process`'s calibration, heading and correction flags; hands any other flag to
+/// [`process_body_probe`].
+fn process_calibration_probe(flag: &str) -> Result<(), String> {
+    let f = fixture();
+    match flag {
         "calibrate" => {
             refused(&process(&f.quats, &[]).0, "--calibrate")?;
             let (o, t) = process(
@@ -552,7 +666,7 @@ fn process_probe(flag: &str) -> Result<(), String> {
                 &["--calibrate", "tpose@1.5", "--calibrate", "npose@4"],
             );
             ok(&o)?;
-            differ(t, base(), "another calibration time")
+            differ(t, process_base(), "another calibration time")
         }
         "heading" => {
             // Both explicitly: the default may come from ./config.toml.
@@ -560,11 +674,6 @@ fn process_probe(flag: &str) -> Result<(), String> {
             let (o, t) = process(&f.quats, &with_cal(&["--heading", "independent"]));
             ok(&o)?;
             differ(t, shared, "--heading independent vs shared")
-        }
-        "config" => {
-            let left = path("left.toml");
-            std::fs::write(&left, "[body]\nside = \"left\"\n").map_err(|e| e.to_string())?;
-            csv_changes(&["--config", s(&left)])
         }
         "heading_correction" => {
             // Independent headings correct the elbow by default; `off` must change the rows.
@@ -593,6 +702,27 @@ fn process_probe(flag: &str) -> Result<(), String> {
             ok(&o)?;
             differ(t, smoothed, "causal")
         }
+        "torso_forward" => {
+            let t1 = process(&f.quats, &["--calibrate", "tpose@1"]).1;
+            let (o, t2) = process(
+                &f.quats,
+                &["--calibrate", "tpose@1", "--torso-forward", "-x"],
+            );
+            ok(&o)?;
+            differ(t2, t1, "torso forward")
+        }
+        "stillness_deg" => refused(
+            &process(&f.quats, &with_cal(&["--stillness-deg", "0.01"])).0,
+            "not still",
+        ),
+        other => process_body_probe(other),
+    }
+}
+
+/// Probes `process`'s subject and body flags; hands any other flag to
+/// [`process_fusion_probe`].
+fn process_body_probe(flag: &str) -> Result<(), String> {
+    match flag {
         "segments" => csv_changes(&["--segments", "0.2,0.2,0.35,0.3"]),
         "height" => csv_changes(&["--height", "1.5"]),
         "subject" => {
@@ -607,35 +737,15 @@ fn process_probe(flag: &str) -> Result<(), String> {
             csv_changes(&["--subject", &name])
         }
         "side" => csv_changes(&["--side", "left"]),
-        "torso_forward" => {
-            let t1 = process(&f.quats, &["--calibrate", "tpose@1"]).1;
-            let (o, t2) = process(
-                &f.quats,
-                &["--calibrate", "tpose@1", "--torso-forward", "-x"],
-            );
-            ok(&o)?;
-            differ(t2, t1, "torso forward")
-        }
-        "stillness_deg" => refused(
-            &process(&f.quats, &with_cal(&["--stillness-deg", "0.01"])).0,
-            "not still",
-        ),
-        "sensor" => {
-            let renamed = path("renamed.csv");
-            let text = std::fs::read_to_string(&f.quats).map_err(|e| e.to_string())?;
-            std::fs::write(&renamed, text.replace(",forearm,", ",imu2,"))
-                .map_err(|e| e.to_string())?;
-            refused(&process(&renamed, &CAL).0, "imu2")?;
-            ok(&process(&renamed, &with_cal(&["--sensor", "imu2=forearm"])).0)
-        }
-        "skip_invalid" => {
-            let bad = path("bad.csv");
-            let text = std::fs::read_to_string(&f.quats).map_err(|e| e.to_string())?;
-            std::fs::write(&bad, format!("{text}5.5,torso,NaN,0,0,0\n"))
-                .map_err(|e| e.to_string())?;
-            refused(&process(&bad, &CAL).0, "not finite")?;
-            ok(&process(&bad, &with_cal(&["--skip-invalid"])).0)
-        }
+        other => process_fusion_probe(other),
+    }
+}
+
+/// Probes `process`'s fusion and output-rate flags (which need a session, and are refused
+/// for quaternions); the last group: any other flag has no probe.
+fn process_fusion_probe(flag: &str) -> Result<(), String> {
+    let f = fixture();
+    match flag {
         "fusion" => {
             refused(
                 &process(&f.quats, &with_cal(&["--fusion", "host-6d"])).0,
