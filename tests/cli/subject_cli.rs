@@ -117,12 +117,9 @@ fn lengths(v: &toml::Value) -> Vec<f64> {
         .collect()
 }
 
-#[test]
-fn a_subject_is_created_calibrated_restored_and_used_offline() {
-    let data = tempfile::tempdir().expect("tempdir");
-    let d = data.path();
-    // 1. A recording for a new subject, lengths from the height with the upper arm measured.
-    let session = d.join("s1");
+/// Step 1: records 2 s into `session` for the new subject anna, lengths from a height of
+/// 1.80 m with the upper arm measured; checks meta.json and the profile, not yet calibrated.
+fn record_a_new_subject(d: &Path, session: &Path) {
     let s = session.to_str().expect("utf-8");
     let o = run(
         d,
@@ -162,8 +159,11 @@ fn a_subject_is_created_calibrated_restored_and_used_offline() {
     assert_eq!(p["side"].as_str(), Some("right"));
     assert_eq!(lengths(&p["segments_m"]), got, "the profile keeps them");
     assert!(p.get("calibration").is_none(), "not calibrated yet");
+}
 
-    // 2. Calibrate once: the calibration goes into the profile.
+/// Step 2: one guided calibration of anna in the headless monitor; checks it went into the
+/// profile with its time and quality.
+fn calibrate_into_the_profile(d: &Path) {
     let mut child = spawn(
         d,
         &[
@@ -192,8 +192,11 @@ fn a_subject_is_created_calibrated_restored_and_used_offline() {
             .as_str()
             .is_some_and(|q| q.starts_with("T+N"))
     );
+}
 
-    // 3. The next run starts calibrated: angles from the first report, no `c` pressed.
+/// Step 3: the next monitor run of anna starts calibrated, its first angles near the
+/// simulator's truth; `subject save` on stdin saves the profile, and stderr says both.
+fn start_restored(d: &Path) {
     let mut child = spawn(
         d,
         &[
@@ -233,8 +236,10 @@ fn a_subject_is_created_calibrated_restored_and_used_offline() {
         "{said:?}"
     );
     assert!(said.iter().any(|l| l.contains("profile saved")), "{said:?}");
+}
 
-    // 4. Offline: the recording's samples processed with the subject's calibration.
+/// Step 4: `process --subject anna` of the recording's samples uses the saved calibration.
+fn process_with_the_subject(d: &Path, session: &Path) {
     let csv = session.join("samples.csv");
     let out_csv = d.join("angles.csv");
     let o = run(
@@ -256,6 +261,21 @@ fn a_subject_is_created_calibrated_restored_and_used_offline() {
         .lines()
         .count();
     assert!(rows > 100, "{rows} rows");
+}
+
+#[test]
+fn a_subject_is_created_calibrated_restored_and_used_offline() {
+    let data = tempfile::tempdir().expect("tempdir");
+    let d = data.path();
+    // 1. A recording for a new subject, lengths from the height with the upper arm measured.
+    let session = d.join("s1");
+    record_a_new_subject(d, &session);
+    // 2. Calibrate once: the calibration goes into the profile.
+    calibrate_into_the_profile(d);
+    // 3. The next run starts calibrated: angles from the first report, no `c` pressed.
+    start_restored(d);
+    // 4. Offline: the recording's samples processed with the subject's calibration.
+    process_with_the_subject(d, &session);
 }
 
 #[test]
@@ -310,13 +330,10 @@ fn flags_that_would_do_nothing_or_escape_are_refused() {
     }
 }
 
-#[test]
-fn headless_stdin_drives_identify_and_the_assignment() {
-    let data = tempfile::tempdir().expect("tempdir");
-    let d = data.path();
-    // The simulated subject wired up differently from the configuration's map.
-    let cfg = d.join("config.toml");
-    std::fs::write(&cfg, "[simulator]\nsensor_ids = [2, 0, 1]\n").expect("config");
+/// Runs the headless monitor for the subject bo with the configuration `cfg` and drives it on
+/// stdin: `identify on` shows the identify state, `assign` proposes the simulator's wiring
+/// and `assign confirm` takes it; then `quit`.
+fn identify_and_assign(d: &Path, cfg: &Path) {
     let mut child = spawn(
         d,
         &[
@@ -357,8 +374,11 @@ fn headless_stdin_drives_identify_and_the_assignment() {
     report_where(&out, LINE_DEADLINE, |v| v["sensors"]["torso"]["id"] == 2);
     writeln!(stdin, "quit").expect("stdin");
     assert!(finish(child).success());
-    let p = profile(d, "bo");
-    let ids: Vec<(i64, String)> = p["sensor"]
+}
+
+/// The (sensor id, segment) pairs of the profile `p`, in its order.
+fn profile_sensor_ids(p: &toml::Table) -> Vec<(i64, String)> {
+    p["sensor"]
         .as_array()
         .expect("sensors")
         .iter()
@@ -368,7 +388,19 @@ fn headless_stdin_drives_identify_and_the_assignment() {
                 s["segment"].as_str().expect("segment").to_string(),
             )
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn headless_stdin_drives_identify_and_the_assignment() {
+    let data = tempfile::tempdir().expect("tempdir");
+    let d = data.path();
+    // The simulated subject wired up differently from the configuration's map.
+    let cfg = d.join("config.toml");
+    std::fs::write(&cfg, "[simulator]\nsensor_ids = [2, 0, 1]\n").expect("config");
+    identify_and_assign(d, &cfg);
+    let p = profile(d, "bo");
+    let ids = profile_sensor_ids(&p);
     assert_eq!(
         ids,
         [

@@ -4,6 +4,7 @@
 //! an OS error is printed once; a directory, a regular file or a FIFO given as the port is
 //! refused at once with one plain message.
 
+use std::os::unix::fs::FileTypeExt as _;
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -345,17 +346,11 @@ fn the_tui_refuses_term_dumb_and_simulate_refuses_a_terminal() {
     }
 }
 
-#[test]
-fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
-    let tmp = tempfile::tempdir().expect("tmp");
-    let dir = tmp.path().join("s");
-    let times: Vec<f64> = (0..2000).map(|k| f64::from(k) * 0.01).collect();
-    session(&dir, &times);
-    let d = dir.to_str().expect("utf-8");
-    // A device that refuses every write: an error, and the node is still a device. (The
-    // synthetic session has no calibration: its orientations are exported as sharing one
-    // heading, from t = 0.)
-    let o = armcap(&[
+/// The arguments of `export … -f sto` of the synthetic session in `d` into `out`. (The
+/// synthetic session has no calibration: its orientations are exported as sharing one
+/// heading, from t = 0.)
+fn export_sto_args<'a>(d: &'a str, out: &'a str) -> [&'a str; 10] {
+    [
         "export",
         d,
         "-f",
@@ -365,26 +360,38 @@ fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
         "--from",
         "0",
         "-o",
-        "/dev/full",
-    ]);
+        out,
+    ]
+}
+
+/// `export … -f sto` of the synthetic session in `d` into `out` (no calibration needed).
+fn export_sto(d: &str, out: &str) -> Output {
+    armcap(&export_sto_args(d, out))
+}
+
+/// The files in `dir` whose name says they are a partial output.
+fn partial_files(dir: &Path) -> Vec<std::fs::DirEntry> {
+    std::fs::read_dir(dir)
+        .expect("ls")
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
+        .collect()
+}
+
+/// An export of the session in `d` into /dev/full, a device that refuses every write: an
+/// error naming it, and the node is still a device.
+fn check_a_full_device(d: &str) {
+    let o = export_sto(d, "/dev/full");
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("/dev/full"), "{}", stderr(&o));
-    use std::os::unix::fs::FileTypeExt as _;
     let ft = std::fs::metadata("/dev/full").expect("stat").file_type();
     assert!(ft.is_char_device(), "/dev/full is still a device");
-    // stdout, whole, and into a reader that stops early.
-    let o = armcap(&[
-        "export",
-        d,
-        "-f",
-        "sto",
-        "--heading",
-        "shared",
-        "--from",
-        "0",
-        "-o",
-        "-",
-    ]);
+}
+
+/// An export of the session in `d` to stdout, whole, and into a reader that stops early
+/// (success, and no "Broken pipe").
+fn check_stdout(d: &str) {
+    let o = export_sto(d, "-");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).lines().count() > 1000);
     let sh = format!(
@@ -399,8 +406,11 @@ fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
         stderr(&o)
     );
     assert!(!stderr(&o).contains("Broken pipe"), "{}", stderr(&o));
-    // A FIFO is written into, not replaced.
-    let fifo = tmp.path().join("fifo");
+}
+
+/// An export of the session in `d` into a FIFO made in `tmp`: written into, not replaced.
+fn check_a_fifo(tmp: &Path, d: &str) {
+    let fifo = tmp.join("fifo");
     assert!(
         pty::status(Command::new("mkfifo").arg(&fifo))
             .expect("mkfifo")
@@ -410,18 +420,7 @@ fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::read(&fifo).expect("read fifo"))
     };
-    let o = armcap(&[
-        "export",
-        d,
-        "-f",
-        "sto",
-        "--heading",
-        "shared",
-        "--from",
-        "0",
-        "-o",
-        fifo.to_str().expect("utf-8"),
-    ]);
+    let o = export_sto(d, fifo.to_str().expect("utf-8"));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(reader.join().expect("reader").len() > 1000);
     assert!(
@@ -430,55 +429,81 @@ fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
             .file_type()
             .is_fifo()
     );
-    // Two exports of one target at once: both succeed, no partial file is left.
-    let out = tmp.path().join("same.sto");
+}
+
+/// Two exports of the session in `d` into one target in `tmp` at once: both succeed, no
+/// partial file is left.
+fn check_two_exports_at_once(tmp: &Path, d: &str) {
+    let out = tmp.join("same.sto");
     let o = out.to_str().expect("utf-8").to_owned();
     let kids: Vec<_> = (0..2)
         .map(|_| {
-            pty::spawn(Command::new(env!("CARGO_BIN_EXE_armcap")).args([
-                "export",
-                d,
-                "-f",
-                "sto",
-                "--heading",
-                "shared",
-                "--from",
-                "0",
-                "-o",
-                &o,
-            ]))
-            .expect("spawn")
+            pty::spawn(Command::new(env!("CARGO_BIN_EXE_armcap")).args(export_sto_args(d, &o)))
+                .expect("spawn")
         })
         .collect();
     for mut k in kids {
         assert!(k.wait().expect("wait").success());
     }
-    let left: Vec<_> = std::fs::read_dir(tmp.path())
-        .expect("ls")
-        .filter_map(Result::ok)
-        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
-        .collect();
+    let left = partial_files(tmp);
     assert!(left.is_empty(), "{left:?}");
 }
 
-/// `export … -f sto` of the synthetic session in `d` into `out` (no calibration needed).
-fn export_sto(d: &str, out: &str) -> Output {
-    armcap(&[
-        "export",
-        d,
-        "-f",
-        "sto",
-        "--heading",
-        "shared",
-        "--from",
-        "0",
-        "-o",
-        out,
-    ])
+#[test]
+fn output_to_a_device_a_fifo_or_stdout_never_replaces_a_node() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    let times: Vec<f64> = (0..2000).map(|k| f64::from(k) * 0.01).collect();
+    session(&dir, &times);
+    let d = dir.to_str().expect("utf-8");
+    check_a_full_device(d);
+    check_stdout(d);
+    check_a_fifo(tmp.path(), d);
+    check_two_exports_at_once(tmp.path(), d);
 }
 
+/// `p` is itself a symbolic link (not followed).
 fn is_link(p: &Path) -> bool {
     std::fs::symlink_metadata(p).is_ok_and(|m| m.file_type().is_symlink())
+}
+
+/// `fuse` and `process` of the session in `d` (and of a raw CSV made in `tmp`) through links
+/// in `tmp` to files in `sub`: the targets are written, the links kept, no partial file left.
+fn check_fuse_and_process_through_links(tmp: &Path, sub: &Path, d: &str) {
+    let raw = tmp.join("raw.csv");
+    let mut rows = String::from("t,gx,gy,gz,ax,ay,az\n");
+    for k in 0..50 {
+        rows.push_str(&format!("{},0,0,0,0,0,9.81\n", f64::from(k) * 0.01));
+    }
+    std::fs::write(&raw, rows).expect("raw");
+    let link = tmp.join("fused-link");
+    std::os::unix::fs::symlink(sub.join("fused.csv"), &link).expect("symlink");
+    let o = armcap(&[
+        "fuse",
+        raw.to_str().expect("utf-8"),
+        "--mode",
+        "6d",
+        "-o",
+        link.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(is_link(&link) && sub.join("fused.csv").is_file());
+    let link = tmp.join("processed-link");
+    std::os::unix::fs::symlink(sub.join("processed.csv"), &link).expect("symlink");
+    let o = armcap(&[
+        "process",
+        d,
+        "--calibrate",
+        "tpose@1",
+        "--torso-forward",
+        "+x",
+        "-o",
+        link.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(is_link(&link) && sub.join("processed.csv").is_file());
+    let left = partial_files(sub);
+    assert!(left.is_empty(), "{left:?}");
 }
 
 #[test]
@@ -528,44 +553,7 @@ fn an_output_through_a_symlink_writes_its_target_and_keeps_the_link() {
         assert!(m.is_file(), "{written} is the regular file behind the link");
     }
     // `fuse` and `process` follow the same rule.
-    let raw = tmp.path().join("raw.csv");
-    let mut rows = String::from("t,gx,gy,gz,ax,ay,az\n");
-    for k in 0..50 {
-        rows.push_str(&format!("{},0,0,0,0,0,9.81\n", f64::from(k) * 0.01));
-    }
-    std::fs::write(&raw, rows).expect("raw");
-    let link = tmp.path().join("fused-link");
-    std::os::unix::fs::symlink(sub.join("fused.csv"), &link).expect("symlink");
-    let o = armcap(&[
-        "fuse",
-        raw.to_str().expect("utf-8"),
-        "--mode",
-        "6d",
-        "-o",
-        link.to_str().expect("utf-8"),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(is_link(&link) && sub.join("fused.csv").is_file());
-    let link = tmp.path().join("processed-link");
-    std::os::unix::fs::symlink(sub.join("processed.csv"), &link).expect("symlink");
-    let o = armcap(&[
-        "process",
-        d,
-        "--calibrate",
-        "tpose@1",
-        "--torso-forward",
-        "+x",
-        "-o",
-        link.to_str().expect("utf-8"),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(is_link(&link) && sub.join("processed.csv").is_file());
-    let left: Vec<_> = std::fs::read_dir(&sub)
-        .expect("ls")
-        .filter_map(Result::ok)
-        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
-        .collect();
-    assert!(left.is_empty(), "{left:?}");
+    check_fuse_and_process_through_links(tmp.path(), &sub, d);
 }
 
 #[test]

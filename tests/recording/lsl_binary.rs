@@ -6,7 +6,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -17,6 +17,7 @@ const COUNT: usize = 1500;
 /// Deadline for the inlet's whole run.
 const DEADLINE: Duration = Duration::from_secs(120);
 
+/// The Python to run the inlet with (`ARMCAP_PYTHON`, else `python3`), if it has pylsl.
 fn python() -> Option<PathBuf> {
     let exe = std::env::var_os("ARMCAP_PYTHON").map_or_else(|| "python3".into(), PathBuf::from);
     let ok = Command::new(&exe)
@@ -25,6 +26,97 @@ fn python() -> Option<PathBuf> {
         .status()
         .is_ok_and(|s| s.success());
     ok.then_some(exe)
+}
+
+/// Writes into `dir` the repository configuration with the stream renamed to `name` and
+/// scoped to this machine, and an `lsl_api.cfg` that resolves on this machine only; returns
+/// the configuration's path.
+fn write_machine_config(dir: &Path, name: &str) -> PathBuf {
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config.toml"))
+        .expect("config");
+    let cfg = base
+        .replace("name = \"armcap\"", &format!("name = \"{name}\""))
+        .replace("scope = \"site\"", "scope = \"machine\"");
+    let cfg_path = dir.join("config.toml");
+    std::fs::write(&cfg_path, cfg).expect("write config");
+    std::fs::write(
+        dir.join("lsl_api.cfg"),
+        "[multicast]\nResolveScope = machine\n",
+    )
+    .expect("lsl cfg");
+    cfg_path
+}
+
+/// Starts the headless monitor on the simulator with `--lsl` and a guided calibration, for at
+/// most 90 s, with the configuration at `cfg_path`.
+fn spawn_monitor(cfg_path: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_armcap"))
+        .args([
+            "monitor",
+            "--headless",
+            "--port",
+            "sim",
+            "--lsl",
+            "--calibrate",
+            "guided",
+        ])
+        .arg("--config")
+        .arg(cfg_path)
+        .args(["--duration", "90"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start armcap")
+}
+
+/// Runs the pylsl inlet script on the stream `name` (LSL configured from `dir`) and waits for
+/// it within the deadline; returns its output.
+fn run_inlet(py: &Path, name: &str, dir: &Path) -> Output {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/lsl_inlet_check.py");
+    let inlet = Command::new(py)
+        .arg(script)
+        .args([
+            name,
+            &COUNT.to_string(),
+            "--idle",
+            "20",
+            "--resolve-timeout",
+            "60",
+        ])
+        .env("LSLAPICFG", dir.join("lsl_api.cfg"))
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start the inlet");
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let out = inlet.wait_with_output().expect("inlet output");
+        let _ = tx.send(out);
+    });
+    rx.recv_timeout(DEADLINE)
+        .expect("the inlet finished in time")
+}
+
+/// The JSON result line of the inlet's output.
+fn inlet_result(out: &Output) -> serde_json::Value {
+    let result = BufReader::new(&out.stdout[..])
+        .lines()
+        .map_while(Result::ok)
+        .find(|l| l.starts_with('{'))
+        .expect("the inlet's result line");
+    serde_json::from_str(&result).expect("JSON")
+}
+
+/// The timestamps of the inlet's result `v`.
+fn timestamps(v: &serde_json::Value) -> Vec<f64> {
+    v["timestamps"]
+        .as_array()
+        .expect("timestamps")
+        .iter()
+        .filter_map(serde_json::Value::as_f64)
+        .collect()
 }
 
 #[test]
@@ -36,69 +128,12 @@ fn the_monitor_serves_every_frame_to_a_reference_lsl_inlet() {
     let _turn = lsl::resolving();
     let tmp = tempfile::tempdir().expect("tmp");
     let name = format!("armcap-binary-{}", std::process::id());
-    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config.toml"))
-        .expect("config");
-    let cfg = base
-        .replace("name = \"armcap\"", &format!("name = \"{name}\""))
-        .replace("scope = \"site\"", "scope = \"machine\"");
-    let cfg_path = tmp.path().join("config.toml");
-    std::fs::write(&cfg_path, cfg).expect("write config");
-    std::fs::write(
-        tmp.path().join("lsl_api.cfg"),
-        "[multicast]\nResolveScope = machine\n",
-    )
-    .expect("lsl cfg");
-    let mut armcap = Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args([
-            "monitor",
-            "--headless",
-            "--port",
-            "sim",
-            "--lsl",
-            "--calibrate",
-            "guided",
-        ])
-        .arg("--config")
-        .arg(&cfg_path)
-        .args(["--duration", "90"])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start armcap");
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/lsl_inlet_check.py");
-    let inlet = Command::new(&py)
-        .arg(script)
-        .args([
-            &name,
-            &COUNT.to_string(),
-            "--idle",
-            "20",
-            "--resolve-timeout",
-            "60",
-        ])
-        .env("LSLAPICFG", tmp.path().join("lsl_api.cfg"))
-        .current_dir(tmp.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("start the inlet");
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        let out = inlet.wait_with_output().expect("inlet output");
-        let _ = tx.send(out);
-    });
-    let out = rx
-        .recv_timeout(DEADLINE)
-        .expect("the inlet finished in time");
-    let _ = armcap.kill();
-    let _ = armcap.wait();
-    let result = BufReader::new(&out.stdout[..])
-        .lines()
-        .map_while(Result::ok)
-        .find(|l| l.starts_with('{'))
-        .expect("the inlet's result line");
-    let v: serde_json::Value = serde_json::from_str(&result).expect("JSON");
+    let cfg_path = write_machine_config(tmp.path(), &name);
+    let mut monitor = spawn_monitor(&cfg_path);
+    let out = run_inlet(&py, &name, tmp.path());
+    let _ = monitor.kill();
+    let _ = monitor.wait();
+    let v = inlet_result(&out);
     assert!(v["error"].is_null(), "{v}");
     assert_eq!(v["type"], "MoCap");
     assert_eq!(v["nominal_srate"], 100.0);
@@ -110,12 +145,7 @@ fn the_monitor_serves_every_frame_to_a_reference_lsl_inlet() {
         .filter_map(|c| c["label"].as_str())
         .collect();
     assert_eq!(&labels[..5], &armcap::kinematics::JointAngles::NAMES);
-    let ts: Vec<f64> = v["timestamps"]
-        .as_array()
-        .expect("timestamps")
-        .iter()
-        .filter_map(serde_json::Value::as_f64)
-        .collect();
+    let ts = timestamps(&v);
     assert!(ts.len() == COUNT, "{} samples of {COUNT}", ts.len());
     assert!(ts.windows(2).all(|w| w[1] > w[0]), "timestamps increase");
     // Every frame was served: the span holds at most 5 % more frames than arrived.

@@ -141,114 +141,128 @@ fn has_long_number(s: &str) -> bool {
         .any(|run| run.len() > 30)
 }
 
+/// Records a 3 s simulator session into `dir` with the binary itself (its meta.json then holds
+/// the configuration snapshot), from `cwd` and without the user's configuration.
+fn record_with_binary(dir: &Path, cwd: &Path) {
+    let o = Command::new(env!("CARGO_BIN_EXE_armcap"))
+        .args(["record", "--port", "sim", "--duration", "3", "-o", s(dir)])
+        .env("ARMCAP_NO_USER_CONFIG", "1")
+        .current_dir(cwd)
+        .output()
+        .expect("record");
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// An edit of meta.json's JSON.
+type Edit = fn(&mut serde_json::Value);
+
+/// Segment lengths that get a session with damaged lengths exported.
+const LENGTHS: &str = "0.2,0.18,0.3,0.25";
+
+/// Damages of meta.json: what it is, the edit, what the refusal names, and the flags that get
+/// the export through anyway (none when nothing does).
+const META_DAMAGES: [(&str, Edit, &str, &[&str]); 8] = [
+    (
+        "a snapshot that does not parse",
+        |v| v["config_toml"] = "[body\nside = ".into(),
+        "config_toml",
+        &[],
+    ),
+    (
+        "a snapshot that does not validate",
+        |v| {
+            let t = v["config_toml"].as_str().expect("toml").to_owned();
+            let t = t.replace("segments_m = [", "segments_m = [1e300, ");
+            v["config_toml"] = t.into();
+        },
+        "body.segments_m",
+        &[],
+    ),
+    (
+        "an absurd length",
+        |v| v["segment_lengths_m"][0] = 1e300.into(),
+        "1e300",
+        &["--segments", LENGTHS],
+    ),
+    (
+        "a negative length",
+        |v| v["segment_lengths_m"][2] = (-0.3).into(),
+        "L3 = -0.3 m",
+        &["--segments", LENGTHS],
+    ),
+    // A typed field with a value it cannot have: refused when the session is opened,
+    // with the key and its line.
+    (
+        "no such side",
+        |v| v["side"] = "middle".into(),
+        "side: unknown variant `middle`",
+        &[],
+    ),
+    (
+        "no such heading mode",
+        |v| v["heading"] = "sideways".into(),
+        "heading: unknown variant `sideways`",
+        &[],
+    ),
+    (
+        "no such segment",
+        |v| v["sensors"]["2"] = "elbow".into(),
+        "sensors.2: unknown segment 'elbow'",
+        &[],
+    ),
+    (
+        "a side the snapshot contradicts",
+        |v| v["side"] = "left".into(),
+        "says right",
+        &["--side", "left"],
+    ),
+];
+
+/// Replaces `dir` with a copy of the files of the session `from`.
+fn copy_session(from: &Path, dir: &Path) {
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir(dir).expect("mkdir");
+    for f in std::fs::read_dir(from).expect("ls").filter_map(Result::ok) {
+        std::fs::copy(f.path(), dir.join(f.file_name())).expect("copy");
+    }
+}
+
+/// Exports the damaged session `dir` into `out` and checks it is refused naming meta.json and
+/// `named` (no number printed in full, nothing written), then, with `way_out` given, that
+/// those flags get it exported.
+fn check_export_refused(dir: &Path, out: &Path, what: &str, named: &str, way_out: &[&str]) {
+    let _ = std::fs::remove_file(out);
+    let base = ["export", s(dir), "--from", "0", "-f", "sto", "-o", s(out)];
+    let o = armcap(&[&base[..], &["--heading", "shared"]].concat());
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+    assert!(err.contains("meta.json"), "{what}: {err}");
+    assert!(err.contains(named), "{what}: expected `{named}` in {err}");
+    assert!(!has_long_number(&err), "{what}: {err}");
+    assert!(!out.exists(), "{what}: nothing written");
+    if !way_out.is_empty() {
+        let o = armcap(&[&base[..], &["--heading", "shared"], way_out].concat());
+        assert!(
+            o.status.success(),
+            "{what} with {way_out:?}: {}",
+            stderr(&o)
+        );
+        assert!(out.exists());
+    }
+}
+
 #[test]
 fn a_damaged_meta_json_is_refused_with_the_field_named() {
     let tmp = tempfile::tempdir().expect("tmp");
     let clean = tmp.path().join("clean");
     // A session the binary recorded itself: its meta.json holds the configuration snapshot.
-    let o = Command::new(env!("CARGO_BIN_EXE_armcap"))
-        .args([
-            "record",
-            "--port",
-            "sim",
-            "--duration",
-            "3",
-            "-o",
-            s(&clean),
-        ])
-        .env("ARMCAP_NO_USER_CONFIG", "1")
-        .current_dir(tmp.path())
-        .output()
-        .expect("record");
-    assert!(o.status.success(), "{}", stderr(&o));
-    let lengths = "0.2,0.18,0.3,0.25";
-    type Edit = fn(&mut serde_json::Value);
-    let cases: [(&str, Edit, &str, &[&str]); 8] = [
-        (
-            "a snapshot that does not parse",
-            |v| v["config_toml"] = "[body\nside = ".into(),
-            "config_toml",
-            &[],
-        ),
-        (
-            "a snapshot that does not validate",
-            |v| {
-                let t = v["config_toml"].as_str().expect("toml").to_owned();
-                let t = t.replace("segments_m = [", "segments_m = [1e300, ");
-                v["config_toml"] = t.into();
-            },
-            "body.segments_m",
-            &[],
-        ),
-        (
-            "an absurd length",
-            |v| v["segment_lengths_m"][0] = 1e300.into(),
-            "1e300",
-            &["--segments", lengths],
-        ),
-        (
-            "a negative length",
-            |v| v["segment_lengths_m"][2] = (-0.3).into(),
-            "L3 = -0.3 m",
-            &["--segments", lengths],
-        ),
-        // A typed field with a value it cannot have: refused when the session is opened,
-        // with the key and its line.
-        (
-            "no such side",
-            |v| v["side"] = "middle".into(),
-            "side: unknown variant `middle`",
-            &[],
-        ),
-        (
-            "no such heading mode",
-            |v| v["heading"] = "sideways".into(),
-            "heading: unknown variant `sideways`",
-            &[],
-        ),
-        (
-            "no such segment",
-            |v| v["sensors"]["2"] = "elbow".into(),
-            "sensors.2: unknown segment 'elbow'",
-            &[],
-        ),
-        (
-            "a side the snapshot contradicts",
-            |v| v["side"] = "left".into(),
-            "says right",
-            &["--side", "left"],
-        ),
-    ];
-    for (what, edit, named, way_out) in cases {
+    record_with_binary(&clean, tmp.path());
+    for (what, edit, named, way_out) in META_DAMAGES {
         let dir = tmp.path().join("damaged");
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir(&dir).expect("mkdir");
-        for f in std::fs::read_dir(&clean)
-            .expect("ls")
-            .filter_map(Result::ok)
-        {
-            std::fs::copy(f.path(), dir.join(f.file_name())).expect("copy");
-        }
+        copy_session(&clean, &dir);
         edit_meta(&dir, edit);
         let out = tmp.path().join("o.sto");
-        let _ = std::fs::remove_file(&out);
-        let base = ["export", s(&dir), "--from", "0", "-f", "sto", "-o", s(&out)];
-        let o = armcap(&[&base[..], &["--heading", "shared"]].concat());
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(1), "{what}: {err}");
-        assert!(err.contains("meta.json"), "{what}: {err}");
-        assert!(err.contains(named), "{what}: expected `{named}` in {err}");
-        assert!(!has_long_number(&err), "{what}: {err}");
-        assert!(!out.exists(), "{what}: nothing written");
-        if !way_out.is_empty() {
-            let o = armcap(&[&base[..], &["--heading", "shared"], way_out].concat());
-            assert!(
-                o.status.success(),
-                "{what} with {way_out:?}: {}",
-                stderr(&o)
-            );
-            assert!(out.exists());
-        }
+        check_export_refused(&dir, &out, what, named, way_out);
     }
     // A replay refuses it the same way, naming the field.
     let dir = tmp.path().join("damaged");
