@@ -200,6 +200,28 @@ pub struct FigureView {
     pub joints: [DVec3; 5],
 }
 
+/// What the screen shows of one tracked arm (a body with both arms has two, right first).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ArmView {
+    /// Which arm.
+    pub side: crate::kinematics::Side,
+    /// Its heading correction.
+    pub heading: HeadingView,
+    /// Its joint angles, once calibrated.
+    pub angles: Option<AnglesView>,
+    /// Its elbow flexion history.
+    pub elbow_history: History,
+    /// Its shoulder elevation history.
+    pub elevation_history: History,
+    /// Its figure, once calibrated (before: the raw, uncalibrated chain is not drawn).
+    pub figure: Option<FigureView>,
+    /// Its T-pose reference, drawn as a ghost.
+    pub ghost: FigureView,
+    /// The simulator's true angles of this arm (simulated source only), in [`ANGLE_NAMES`]
+    /// order.
+    pub truth: Option<[f64; 5]>,
+}
+
 /// The guided calibration as the operator sees it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct GuidedView {
@@ -313,18 +335,8 @@ pub struct App {
     pub filters: Vec<FilterView>,
     /// Calibration state.
     pub calibration: CalibrationView,
-    /// Heading correction state.
-    pub heading: HeadingView,
-    /// Joint angles, once calibrated.
-    pub angles: Option<AnglesView>,
-    /// Elbow flexion history.
-    pub elbow_history: History,
-    /// Shoulder elevation history.
-    pub elevation_history: History,
-    /// Current figure, once calibrated (before: the raw, uncalibrated chain is not drawn).
-    pub figure: Option<FigureView>,
-    /// The T-pose reference drawn as a ghost.
-    pub ghost: FigureView,
+    /// Every tracked arm (one, or right then left), never empty once made by [`App::new`].
+    pub arms: Vec<ArmView>,
     /// Recording, if on.
     pub recording: Option<RecordingView>,
     /// Current projection.
@@ -350,8 +362,6 @@ pub struct App {
     pub message: Option<String>,
     /// Set when the user asked to quit.
     pub quit: bool,
-    /// The simulator's true angles (simulated source only), in [`ANGLE_NAMES`] order.
-    pub truth: Option<[f64; 5]>,
     /// Reset the range of motion at the next refresh.
     pub reset_rom: bool,
     /// Use colours (false when `NO_COLOR` is set).
@@ -372,6 +382,19 @@ pub enum Request {
 }
 
 impl App {
+    /// The first arm (the only one of a one-arm body).
+    pub fn arm(&self) -> &ArmView {
+        static NONE: std::sync::OnceLock<ArmView> = std::sync::OnceLock::new();
+        self.arms
+            .first()
+            .unwrap_or_else(|| NONE.get_or_init(ArmView::default))
+    }
+
+    /// True when both arms are tracked.
+    pub fn both_arms(&self) -> bool {
+        self.arms.len() > 1
+    }
+
     /// True if drawing `self` would show what drawing `other` showed (the clock aside: whatever
     /// depends on it shows whole seconds and is refreshed by the idle redraw).
     pub fn same_view(&self, other: &App) -> bool {

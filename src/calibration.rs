@@ -10,6 +10,7 @@
 //! - [`GuidedCalibration`]: countdown → capture → (N-pose) → solve, for the monitor's keys.
 //! - [`plausibility`]: set-up mistakes (arm boards swapped, wrong side) named with their cause.
 
+mod body;
 mod capture;
 mod guided;
 pub mod plausibility;
@@ -24,12 +25,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{ParseNameError, SegmentOrientations, Side};
 
+pub use body::{BodyCapture, Calibration, SensorCapture, solve_body_tpose, solve_body_tpose_npose};
 pub use capture::{
-    CaptureError, PoseCapture, SPREAD_SMOOTHING_SAMPLES, average_orientation, capture_pose,
+    CaptureError, PoseCapture, SPREAD_SMOOTHING_SAMPLES, average_orientation, capture_body,
+    capture_pose,
 };
 pub use guided::{GuidedCalibration, GuidedKind, GuidedOutcome, GuidedSettings, Phase};
 pub use solve::{
-    Calibration, CalibrationMethod, CalibrationQuality, SolveError, solve_tpose, solve_tpose_npose,
+    ArmCalibration, CalibrationMethod, CalibrationQuality, SolveError, solve_tpose,
+    solve_tpose_npose,
 };
 pub use timeline::Timeline;
 
@@ -61,6 +65,11 @@ pub enum Cue {
     MoveForearm,
     /// Lean the trunk forward and back, arm relaxed (sensor assignment).
     LeanTorso,
+    /// Swing the left arm at the shoulder, elbow kept still (assignment, both arms tracked:
+    /// [`Cue::MoveUpperArm`] is then the right arm's).
+    MoveLeftUpperArm,
+    /// Bend and straighten the left elbow (assignment, both arms tracked).
+    MoveLeftForearm,
 }
 
 /// Whether the sensors' earth frames share one heading. The default is

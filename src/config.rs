@@ -22,7 +22,7 @@ pub use validate::validate;
 use crate::calibration::HeadingMode;
 use crate::fusion::Mode as FusionMode;
 use crate::heading::HeadingCorrection;
-use crate::kinematics::{Axis, Segment, Side};
+use crate::kinematics::{Arms, Axis, Body, BodySegment, SegmentLengths, Side};
 use crate::protocol::Protocol;
 use crate::sim::SimSettings;
 
@@ -68,8 +68,9 @@ impl Default for SourceConfig {
 pub struct SensorConfig {
     /// Sensor id as the device sends it.
     pub id: u8,
-    /// `torso`, `upper_arm` or `forearm`.
-    pub segment: Segment,
+    /// `torso`, `upper_arm`, `forearm` (the one arm's), or with both arms
+    /// `upper_arm_right`, `forearm_right`, `upper_arm_left`, `forearm_left`.
+    pub segment: BodySegment,
     /// Orientation source: `board`, `host-6d` or `host-9d`.
     #[serde(default)]
     pub fusion: FusionMode,
@@ -79,17 +80,45 @@ pub struct SensorConfig {
 #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BodyConfig {
-    /// `right` or `left`.
+    /// The arm of a one-arm body: `right` or `left` (the same as `arms = "right"`/`"left"`).
     pub side: Side,
-    /// Segment lengths L1..L4, metres: sternum→neck, neck→shoulder, upper arm, forearm.
+    /// `right`, `left` or `both`; omitted: the one arm of `side`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arms: Option<Arms>,
+    /// Segment lengths L1..L4, metres: sternum→neck, neck→shoulder, upper arm, forearm (the
+    /// one arm's; with both arms the right arm's, and the left's unless `segments_left_m`).
     pub segments_m: [f64; 4],
+    /// With both arms: the left arm's L1..L4 (L1, sternum → neck, is the torso's: as in
+    /// `segments_m`); omitted: `segments_m`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segments_left_m: Option<[f64; 4]>,
+}
+
+impl BodyConfig {
+    /// Which arms are tracked.
+    pub fn arms(&self) -> Arms {
+        match self.arms {
+            Some(Arms::Both) => Arms::Both,
+            _ => Arms::one(self.side),
+        }
+    }
+
+    /// The left arm's lengths in force.
+    pub fn left_lengths_m(&self) -> [f64; 4] {
+        match (self.arms(), self.segments_left_m) {
+            (Arms::Both, Some(l)) => l,
+            _ => self.segments_m,
+        }
+    }
 }
 
 impl Default for BodyConfig {
     fn default() -> Self {
         BodyConfig {
             side: Side::default(),
+            arms: None,
             segments_m: crate::kinematics::SegmentLengths::DEFAULT.as_array(),
+            segments_left_m: None,
         }
     }
 }
@@ -219,18 +248,9 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        let sensors = Segment::ALL
-            .iter()
-            .enumerate()
-            .map(|(id, seg)| SensorConfig {
-                id: id as u8,
-                segment: *seg,
-                fusion: FusionMode::Board,
-            })
-            .collect();
         Config {
             source: SourceConfig::default(),
-            sensors,
+            sensors: Config::default_sensors(Arms::Right),
             body: BodyConfig::default(),
             calibration: CalibrationConfig::default(),
             ui: UiConfig::default(),
@@ -241,12 +261,66 @@ impl Default for Config {
 }
 
 impl Config {
-    /// The body model of the `[body]` table.
-    pub fn body_model(&self) -> crate::kinematics::BodyModel {
-        crate::kinematics::BodyModel {
-            side: self.body.side,
-            lengths: crate::kinematics::SegmentLengths::from_array(self.body.segments_m),
+    /// The built-in sensor map of a body with `arms`: ids 0–2 on torso, upper arm, forearm
+    /// (one arm, names without a side), or 0–4 on torso, right upper arm, right forearm, left
+    /// upper arm, left forearm (the five-sensor firmware's channels).
+    pub fn default_sensors(arms: Arms) -> Vec<SensorConfig> {
+        arms.segments()
+            .into_iter()
+            .enumerate()
+            .map(|(id, segment)| SensorConfig {
+                id: id as u8,
+                segment,
+                fusion: FusionMode::Board,
+            })
+            .collect()
+    }
+
+    /// A default configuration of a body with `arms` (its default sensor map).
+    pub fn with_arms(arms: Arms) -> Config {
+        let mut c = Config::default();
+        c.set_arms(arms);
+        c
+    }
+
+    /// Track `arms`. The built-in sensor map follows (ids 0–2 for one arm, 0–4 for both); a
+    /// map of one's own is kept.
+    pub fn set_arms(&mut self, arms: Arms) {
+        let default_map = [Arms::Right, Arms::Both]
+            .iter()
+            .any(|a| self.sensors == Config::default_sensors(*a));
+        if let Some(side) = arms.single() {
+            self.body.side = side;
         }
+        self.body.arms = (arms == Arms::Both).then_some(Arms::Both);
+        if default_map {
+            self.sensors = Config::default_sensors(arms);
+        }
+    }
+
+    /// The body: its arms and their lengths.
+    pub fn body(&self) -> Body {
+        Body::new(
+            self.body.arms(),
+            SegmentLengths::from_array(self.body.segments_m),
+            SegmentLengths::from_array(self.body.left_lengths_m()),
+        )
+    }
+
+    /// The model of the first arm (the only one of a one-arm body).
+    pub fn body_model(&self) -> crate::kinematics::BodyModel {
+        *self.body().primary()
+    }
+
+    /// The sensor map with every segment in its canonical form for the body (id, segment,
+    /// fusion). A segment that does not resolve (the configuration was validated, so only a
+    /// map changed in code) is left out.
+    pub fn sensor_map(&self) -> Vec<(u8, BodySegment, FusionMode)> {
+        let arms = self.body.arms();
+        self.sensors
+            .iter()
+            .filter_map(|s| Some((s.id, s.segment.resolve(arms).ok()?, s.fusion)))
+            .collect()
     }
 
     /// Calibration settings of the `[calibration]` table.

@@ -34,13 +34,13 @@ pub mod status;
 pub use command::EngineCommand;
 pub use effects::{AbsentSensor, Effects, EngineError, EngineOptions};
 pub use sampler::{Sampler, Sampling};
-pub use sink::{LslSink, LslStamp, OscSink, OutputFrame, Sink};
+pub use sink::{ArmFrame, LslSink, LslStamp, OscSink, OutputFrame, Sink};
 
 use crate::acquisition::health::{HealthSettings, HealthTracker};
 use crate::acquisition::{Command, Event, LinkSnapshot, LinkState, TimedSample};
 use crate::calibration::{Calibration, Cue};
 use crate::config::Config;
-use crate::kinematics::Segment;
+
 use crate::pipeline::{CalibrationRequest, Pipeline};
 use crate::protocol::{DeviceInfo, Message, SampleFlags};
 use crate::recording::session::{CalibrationOrigin, SessionEvent};
@@ -153,7 +153,7 @@ impl Engine {
             mute_before_s: f64::NEG_INFINITY,
             event_now_s: 0.0,
             mag_results: None,
-            setup: setup::SetupState::default(),
+            setup: setup::SetupState::new(cfg.body.arms()),
         }
     }
 
@@ -313,6 +313,13 @@ impl Engine {
         Some((t, a.values()))
     }
 
+    /// The simulator's ground truth angles of the arm on `side` now, if the source is the
+    /// built-in simulator and simulates that arm.
+    pub fn truth_of(&self, side: crate::kinematics::Side) -> Option<(f64, [f64; 5])> {
+        let (t, a) = self.probe.as_ref()?.get_arm(side)?;
+        Some((t, a.values()))
+    }
+
     /// Follow a replayed session's recorded calibrations as the playhead passes them (until
     /// the operator calibrates).
     pub fn follow_recorded(&mut self, timeline: crate::calibration::Timeline) {
@@ -411,9 +418,9 @@ impl Engine {
         }
         if let Some((segment, q)) = self.pipeline.on_sample(ts) {
             self.calibrations.push(ts.host_time_s, segment, q);
-            if segment != Segment::Torso {
+            if !segment.is_torso() {
                 self.calibrations
-                    .check_arm_motion(ts.host_time_s, &self.pipeline);
+                    .check_arm_motion(ts.host_time_s, segment, &self.pipeline);
             }
         }
     }
@@ -469,14 +476,24 @@ impl Engine {
         }
     }
 
-    /// One output frame at `t_s` from the current (held) state, if every sensor is fresh.
+    /// One output frame at `t_s` from the current (held) state, if every sensor of the body is
+    /// fresh.
     fn emit_frame(&mut self, t_s: f64) {
-        let fresh = Segment::ALL.iter().all(|s| {
+        let arms = self.pipeline.body().kind();
+        let fresh = arms.segments().into_iter().all(|s| {
             self.pipeline
-                .orientation_time_s(*s)
+                .orientation_time_s(s)
                 .is_some_and(|t| t_s - t <= self.opts.max_hold_s)
         });
-        let Some(raw) = self.pipeline.raw_orientations().filter(|_| fresh) else {
+        if !fresh {
+            return;
+        }
+        let Some(raw) = arms
+            .sides()
+            .iter()
+            .map(|&side| self.pipeline.raw_orientations(side))
+            .collect::<Option<Vec<_>>>()
+        else {
             return;
         };
         self.follow_timeline(t_s);
@@ -485,10 +502,18 @@ impl Engine {
         }
         let frame = OutputFrame {
             t_s,
-            raw,
-            output: self.pipeline.output(),
+            arms: arms
+                .sides()
+                .iter()
+                .zip(raw)
+                .map(|(&side, raw)| ArmFrame {
+                    side,
+                    raw,
+                    gyro_radps: self.pipeline.latest_gyro(side),
+                    output: self.pipeline.arm_output(side),
+                })
+                .collect(),
             settling: self.pipeline.any_settling(),
-            gyro_radps: self.pipeline.latest_gyro(),
         };
         for s in &mut self.sinks {
             s.frame(&frame, self.event_now_s);
@@ -579,7 +604,7 @@ impl Engine {
         );
         let missing = self.pipeline.unmapped_segments();
         if solves && !missing.is_empty() {
-            let names: Vec<&str> = missing.iter().map(|s| s.name()).collect();
+            let names: Vec<String> = missing.iter().map(ToString::to_string).collect();
             return Effects::reply(Err(format!(
                 "not calibrating: nothing mapped to {} (see [[sensor]] in the config)",
                 names.join(", ")
@@ -589,7 +614,7 @@ impl Engine {
             let Some(current) = self.calibrations.current() else {
                 return Effects::reply(Err("heading reset needs a calibration first".into()));
             };
-            if current.calibration.quality.heading_unobservable {
+            if current.calibration.heading_unobservable() {
                 return Effects::reply(Err(
                     "a heading reset re-solves the headings from a T-pose, which cannot see the \
                      arm sensors' headings with independent headings: calibrate with c (T-pose \

@@ -43,6 +43,7 @@
 //! ```
 
 mod angles;
+mod body;
 mod forward;
 mod rotation;
 
@@ -53,6 +54,7 @@ use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 pub use angles::{IsbShoulder, JointAngles, PLANE_SINGULARITY_MARGIN_DEG, joint_angles};
+pub use body::{Arms, Body, BodySegment};
 pub use forward::{JointPositions, forward};
 pub use rotation::{
     angle_between_vectors, mirror, rotation_angle, swing_twist_z, twist_angle_z, wrap_pi,
@@ -111,7 +113,20 @@ pub fn heading_from_anterior(anterior_earth: DVec3) -> Option<f64> {
 const MIN_HORIZONTAL_NORM: f64 = 1e-9;
 
 /// Which arm the three sensors are on.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Side {
     /// Right arm: segment vectors along +Z.
@@ -392,12 +407,33 @@ pub struct BodyModel {
 /// The calibrated arm at one instant: what kinematics makes of the segment orientations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArmState {
+    /// Which arm.
+    pub side: Side,
     /// Calibrated segment orientations (world = body at the T-pose).
     pub segments: SegmentOrientations,
     /// Joint positions, metres.
     pub positions: JointPositions,
     /// Joint angles, degrees.
     pub angles: JointAngles,
+}
+
+/// The calibrated body at one instant: every tracked arm, in body order (right first).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyState {
+    /// One entry per arm; never empty.
+    pub arms: Vec<ArmState>,
+}
+
+impl BodyState {
+    /// The arm on `side`.
+    pub fn arm(&self, side: Side) -> Option<&ArmState> {
+        self.arms.iter().find(|a| a.side == side)
+    }
+
+    /// The first arm (the only one of a one-arm body).
+    pub fn primary(&self) -> &ArmState {
+        &self.arms[0]
+    }
 }
 
 /// Orientation G_s of each segment in the world frame (world = body frame at the T-pose).

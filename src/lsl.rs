@@ -411,7 +411,7 @@ mod tests {
 
     #[test]
     fn invalid_infos_are_refused() {
-        let info = mocap::stream_info("armcap", "sim", 100.0);
+        let info = mocap::stream_info("armcap", "sim", 100.0, &[crate::kinematics::Side::Right]);
         assert!(validate(&info).is_ok());
         let empty = StreamInfo {
             name: String::new(),

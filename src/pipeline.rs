@@ -1,10 +1,13 @@
 //! The signal chain: per-sensor orientation (the board's quaternion or host fusion) → the
-//! elbow heading correction → the calibration it is given → kinematics.
+//! elbow heading correction → the calibration it is given → kinematics, for every arm of the
+//! body.
 //!
-//! One `Pipeline` serves live, replay and every offline run, inside the session engine. With
-//! `calibration.heading_correction = elbow` the forearm's heading is corrected from the
-//! elbow's constraint before kinematics ([`crate::heading`], bookkeeping in `pipeline::heading`).
-//! Pure and time-injected (sample times on the session clock).
+//! One `Pipeline` serves live, replay and every offline run, inside the session engine. The
+//! sensors are slots keyed by their segment of the body; each tracked arm is an [`ArmChain`]
+//! over three of them (the torso's shared), with its own heading correction: with
+//! `calibration.heading_correction = elbow` each forearm's heading is corrected from its
+//! elbow's constraint before kinematics ([`crate::heading`], bookkeeping in
+//! `pipeline::heading`). Pure and time-injected (sample times on the session clock).
 //!
 //! Owns the per-sensor slots and what flows through them. Must not own the calibration's
 //! lifecycle (captures, undo, records, set-up checks), health accounting, the magnetometer
@@ -23,7 +26,10 @@ use crate::calibration::Calibration;
 use crate::config::Config;
 use crate::fusion::magcal::MagCalibration;
 use crate::fusion::{self, FilterSeed, Mode};
-use crate::kinematics::{ArmState, BodyModel, Segment, forward, joint_angles, unit_quat_from_wxyz};
+use crate::kinematics::{
+    ArmState, Body, BodyModel, BodySegment, BodyState, Segment, Side, forward, joint_angles,
+    unit_quat_from_wxyz,
+};
 use crate::protocol::SampleFlags;
 
 /// Fallback sample time for host fusion before the rate is known, s.
@@ -50,7 +56,8 @@ pub enum CalibrationRequest {
 #[derive(Debug)]
 struct Slot {
     id: u8,
-    segment: Segment,
+    /// Its segment, resolved to its arm.
+    segment: BodySegment,
     mode: Mode,
     filter: Option<fusion::Filter>,
     last_t_s: Option<f64>,
@@ -70,7 +77,7 @@ struct Slot {
 
 impl Slot {
     /// A sensor with nothing received yet.
-    fn new(id: u8, segment: Segment, mode: Mode) -> Slot {
+    fn new(id: u8, segment: BodySegment, mode: Mode) -> Slot {
         Slot {
             id,
             segment,
@@ -87,34 +94,50 @@ impl Slot {
     }
 }
 
+/// One tracked arm: its model and its heading correction.
+#[derive(Debug)]
+struct ArmChain {
+    model: BodyModel,
+    heading: heading::HeadingState,
+}
+
 /// The signal chain; see the module docs.
 #[derive(Debug)]
 pub struct Pipeline {
-    model: BodyModel,
+    body: Body,
     slots: Vec<Slot>,
+    arms: Vec<ArmChain>,
     /// The calibration the engine put in force.
     calibration: Option<Calibration>,
-    heading: heading::HeadingState,
 }
 
 impl Pipeline {
     /// A chain for `cfg`'s sensors, body and heading correction, uncalibrated.
     pub fn new(cfg: &Config) -> Self {
+        let body = cfg.body();
+        let mode = cfg.calibration.heading_correction_mode();
         Pipeline {
-            model: cfg.body_model(),
-            slots: cfg
-                .sensors
+            arms: body
+                .arms
                 .iter()
-                .map(|s| Slot::new(s.id, s.segment, s.fusion))
+                .map(|&model| ArmChain {
+                    model,
+                    heading: heading::HeadingState::new(mode),
+                })
+                .collect(),
+            body,
+            slots: cfg
+                .sensor_map()
+                .into_iter()
+                .map(|(id, segment, mode)| Slot::new(id, segment, mode))
                 .collect(),
             calibration: None,
-            heading: heading::HeadingState::new(cfg.calibration.heading_correction_mode()),
         }
     }
 
     /// Take one sample: the orientation of its sensor's segment, when it gave a usable one
     /// (a sample of an unmapped sensor, or one with no usable orientation, gives `None`).
-    pub fn on_sample(&mut self, ts: &TimedSample) -> Option<(Segment, DQuat)> {
+    pub fn on_sample(&mut self, ts: &TimedSample) -> Option<(BodySegment, DQuat)> {
         let slot = self
             .slots
             .iter_mut()
@@ -135,25 +158,42 @@ impl Pipeline {
         q.map(|q| (segment, q))
     }
 
-    /// Give an arm sample to the heading correction (after its orientation was stored).
-    fn feed_heading(&mut self, segment: Segment, ts: &TimedSample) {
-        if segment == Segment::Torso {
+    /// Give an arm sample to its arm's heading correction (after its orientation was stored).
+    fn feed_heading(&mut self, segment: BodySegment, ts: &TimedSample) {
+        let arms = self.body.kind();
+        let Some(side) = segment
+            .side
+            .or(arms.single())
+            .filter(|_| !segment.is_torso())
+        else {
             return;
-        }
-        self.heading
-            .note_sample(segment, ts.host_time_s, ts.sample.gyro_radps);
-        let arm = [Segment::UpperArm, Segment::Forearm].map(|s| self.raw_orientation(s));
-        if let (Some(cal), [Some(ua), Some(fa)]) = (self.calibration.as_ref(), arm) {
-            self.heading.update(ts.host_time_s, cal, [ua, fa]);
+        };
+        let arm = [Segment::UpperArm, Segment::Forearm]
+            .map(|s| self.raw_orientation(BodySegment::of(s, side, arms)));
+        let cal = self.calibration.as_ref().and_then(|c| c.arm(side));
+        let Some(chain) = self.arms.iter_mut().find(|a| a.model.side == side) else {
+            return;
+        };
+        chain
+            .heading
+            .note_sample(segment.segment, ts.host_time_s, ts.sample.gyro_radps);
+        if let (Some(cal), [Some(ua), Some(fa)]) = (cal, arm) {
+            chain.heading.update(ts.host_time_s, cal, [ua, fa]);
         }
     }
 
-    /// Put `calibration` in force from session time `now_s` (`None`: uncalibrated). The
-    /// heading correction follows it (rebased when only headings changed, else reset), and
-    /// host filters note their heading offset (for the drift shown since then).
+    /// Put `calibration` in force from session time `now_s` (`None`: uncalibrated). Each arm's
+    /// heading correction follows its arm's solve (rebased when only headings changed, else
+    /// reset), and host filters note their heading offset (for the drift shown since then).
     pub fn set_calibration(&mut self, calibration: Option<&Calibration>, now_s: f64) {
         self.calibration = calibration.cloned();
-        self.heading.sync(self.calibration.as_ref(), now_s);
+        for chain in &mut self.arms {
+            let arm = self
+                .calibration
+                .as_ref()
+                .and_then(|c| c.arm(chain.model.side));
+            chain.heading.sync(arm, now_s);
+        }
         for s in &mut self.slots {
             s.delta_at_calibration = s.filter.as_ref().map(fusion::Filter::delta_rad);
         }
@@ -167,8 +207,8 @@ impl Pipeline {
     /// Put the sensors on the segments of `map` (a confirmed assignment). Each segment keeps
     /// its orientation source; host filters and magnetometer calibrations follow the sensor
     /// ids.
-    pub fn remap(&mut self, map: &[(u8, Segment)]) {
-        let mode_of = |slots: &[Slot], seg: Segment| {
+    pub fn remap(&mut self, map: &[(u8, BodySegment)]) {
+        let mode_of = |slots: &[Slot], seg: BodySegment| {
             slots
                 .iter()
                 .find(|s| s.segment == seg)
@@ -249,13 +289,17 @@ impl Pipeline {
     }
 
     /// Time of the latest valid orientation of the sensor on `segment`, s.
-    pub fn orientation_time_s(&self, segment: Segment) -> Option<f64> {
+    pub fn orientation_time_s(&self, segment: BodySegment) -> Option<f64> {
         self.slot_of(segment)?.orientation_t_s
     }
 
-    /// The latest gyro reading of the sensor on each segment ([`Segment::ALL`] order), rad/s.
-    pub fn latest_gyro(&self) -> [Option<[f64; 3]>; 3] {
-        Segment::ALL.map(|seg| self.slot_of(seg).and_then(|s| s.gyro_radps))
+    /// The latest gyro reading of the sensor on each segment of the arm on `side`
+    /// ([`Segment::ALL`] order), rad/s.
+    pub fn latest_gyro(&self, side: Side) -> [Option<[f64; 3]>; 3] {
+        self.body
+            .kind()
+            .arm_segments(side)
+            .map(|seg| self.slot_of(seg).and_then(|s| s.gyro_radps))
     }
 
     /// True when any sensor's latest sample carried the device's SETTLING flag.
@@ -263,66 +307,120 @@ impl Pipeline {
         self.slots.iter().any(|s| s.settling)
     }
 
-    /// Raw (uncalibrated) orientation of each segment's sensor, if all three have one.
-    pub fn raw_orientations(&self) -> Option<[DQuat; 3]> {
-        let mut out = [DQuat::IDENTITY; 3];
-        for seg in Segment::ALL {
-            out[seg.index()] = self.slot_of(seg)?.orientation?;
-        }
-        Some(out)
+    /// Raw (uncalibrated) orientation of the sensors of the arm on `side` (torso, upper arm,
+    /// forearm), if all three have one.
+    pub fn raw_orientations(&self, side: Side) -> Option<[DQuat; 3]> {
+        let [t, ua, fa] = self
+            .body
+            .kind()
+            .arm_segments(side)
+            .map(|seg| self.raw_orientation(seg));
+        Some([t?, ua?, fa?])
     }
 
     /// Latest raw orientation of the sensor on `segment`, if any.
-    pub fn raw_orientation(&self, segment: Segment) -> Option<DQuat> {
+    pub fn raw_orientation(&self, segment: BodySegment) -> Option<DQuat> {
         self.slot_of(segment)?.orientation
     }
 
-    /// The calibrated arm now, if calibrated and every sensor has reported.
-    pub fn output(&self) -> Option<ArmState> {
-        let raw = self.raw_orientations()?;
-        let mut segments = self.calibration.as_ref()?.apply(&raw);
-        self.heading.apply(&mut segments);
+    /// The calibrated arm on `side` now, if calibrated and its three sensors have reported.
+    pub fn arm_output(&self, side: Side) -> Option<ArmState> {
+        let chain = self.arms.iter().find(|a| a.model.side == side)?;
+        let raw = self.raw_orientations(side)?;
+        let mut segments = self.calibration.as_ref()?.arm(side)?.apply(&raw);
+        chain.heading.apply(&mut segments);
         Some(ArmState {
+            side,
             segments,
-            positions: forward(&self.model, &segments),
-            angles: joint_angles(&self.model, &segments),
+            positions: forward(&chain.model, &segments),
+            angles: joint_angles(&chain.model, &segments),
         })
     }
 
-    /// Heading correction in force and the elbow filter's / shoulder detector's state.
-    pub fn heading_correction_status(&self) -> HeadingCorrectionStatus {
-        self.heading.status()
+    /// The calibrated body now: every arm, if calibrated and every arm's sensors have
+    /// reported.
+    pub fn output(&self) -> Option<BodyState> {
+        let arms = self
+            .arms
+            .iter()
+            .map(|a| self.arm_output(a.model.side))
+            .collect::<Option<Vec<_>>>()?;
+        Some(BodyState { arms })
     }
 
-    /// The heading correction's whole state, to seed a replay with (opaque JSON).
+    /// Heading correction in force and the elbow filter's / shoulder detector's state of the
+    /// arm on `side` (the first arm's mode when there is no such arm).
+    pub fn heading_correction_status(&self, side: Side) -> HeadingCorrectionStatus {
+        let chain = self
+            .arms
+            .iter()
+            .find(|a| a.model.side == side)
+            .unwrap_or(&self.arms[0]);
+        chain.heading.status()
+    }
+
+    /// Every arm's heading correction status, in body order.
+    pub fn heading_correction_statuses(&self) -> Vec<(Side, HeadingCorrectionStatus)> {
+        self.arms
+            .iter()
+            .map(|a| (a.model.side, a.heading.status()))
+            .collect()
+    }
+
+    /// The heading correction's whole state, to seed a replay with (opaque JSON): the arm's
+    /// state for one arm, a list of them (body order) for both.
     pub fn heading_seed(&self) -> Option<serde_json::Value> {
-        serde_json::to_value(&self.heading).ok()
+        match self.arms.as_slice() {
+            [one] => serde_json::to_value(&one.heading).ok(),
+            arms => serde_json::to_value(arms.iter().map(|a| &a.heading).collect::<Vec<_>>()).ok(),
+        }
     }
 
-    /// Continue the heading correction from a recorded state; false if it does not parse.
+    /// Continue the heading correction from a recorded state; false if it does not parse or
+    /// is not of this body's arms.
     pub fn apply_heading_seed(&mut self, seed: &serde_json::Value) -> bool {
-        match serde_json::from_value(seed.clone()) {
-            Ok(state) => {
-                self.heading = state;
-                true
-            }
-            Err(_) => false,
+        let states: Vec<heading::HeadingState> = match seed {
+            serde_json::Value::Array(_) => match serde_json::from_value(seed.clone()) {
+                Ok(v) => v,
+                Err(_) => return false,
+            },
+            _ => match serde_json::from_value(seed.clone()) {
+                Ok(one) => vec![one],
+                Err(_) => return false,
+            },
+        };
+        if states.len() != self.arms.len() {
+            return false;
         }
+        for (chain, state) in self.arms.iter_mut().zip(states) {
+            chain.heading = state;
+        }
+        true
     }
 
     /// Switch the heading correction (`elbow` / `off`) at run time. The estimate keeps running
     /// while off, so switching on applies a current one at once.
     pub fn set_heading_correction(&mut self, mode: crate::heading::HeadingCorrection) {
-        self.heading.set_mode(mode);
+        for chain in &mut self.arms {
+            chain.heading.set_mode(mode);
+        }
     }
 
-    /// The body model.
+    /// The body: its arms and their lengths.
+    pub fn body(&self) -> &Body {
+        &self.body
+    }
+
+    /// The model of the first arm (the only one of a one-arm body).
     pub fn model(&self) -> &BodyModel {
-        &self.model
+        self.body.primary()
     }
 
     /// Orientation source and filter status of the sensor on `segment`.
-    pub fn filter_status(&self, segment: Segment) -> Option<(Mode, Option<fusion::FilterStatus>)> {
+    pub fn filter_status(
+        &self,
+        segment: BodySegment,
+    ) -> Option<(Mode, Option<fusion::FilterStatus>)> {
         let s = self.slot_of(segment)?;
         Some((s.mode, s.filter.as_ref().map(|f| f.status())))
     }
@@ -330,7 +428,7 @@ impl Pipeline {
     /// Heading drift of the sensor on `segment` since the last (heading) calibration, degrees:
     /// how far the host filter's magnetometer heading correction has moved since then. `None`
     /// for board quaternions (a 6-axis DMP cannot observe its own drift).
-    pub fn heading_drift_deg(&self, segment: Segment) -> Option<f64> {
+    pub fn heading_drift_deg(&self, segment: BodySegment) -> Option<f64> {
         let s = self.slot_of(segment)?;
         let f = s.filter.as_ref().filter(|_| s.mode == Mode::Host9d)?;
         let base = s.delta_at_calibration?;
@@ -338,20 +436,22 @@ impl Pipeline {
     }
 
     /// Configured sensors as (id, segment).
-    pub fn sensors(&self) -> impl Iterator<Item = (u8, Segment)> + '_ {
+    pub fn sensors(&self) -> impl Iterator<Item = (u8, BodySegment)> + '_ {
         self.slots.iter().map(|s| (s.id, s.segment))
     }
 
-    /// Segments no configured sensor is mapped to (there are no joint angles without all
-    /// three), in [`Segment::ALL`] order.
-    pub fn unmapped_segments(&self) -> Vec<Segment> {
-        Segment::ALL
+    /// Segments of the body no configured sensor is mapped to (an arm has no joint angles
+    /// without its three), in body order.
+    pub fn unmapped_segments(&self) -> Vec<BodySegment> {
+        self.body
+            .kind()
+            .segments()
             .into_iter()
             .filter(|seg| self.slot_of(*seg).is_none())
             .collect()
     }
 
-    fn slot_of(&self, segment: Segment) -> Option<&Slot> {
+    fn slot_of(&self, segment: BodySegment) -> Option<&Slot> {
         self.slots.iter().find(|s| s.segment == segment)
     }
 }

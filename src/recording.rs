@@ -73,7 +73,7 @@ pub enum RecordingError {
         /// Why it failed.
         reason: String,
         /// The sample that moved most, when the subject was not still: its segment and time.
-        moved: Option<(crate::kinematics::Segment, f64)>,
+        moved: Option<(crate::kinematics::BodySegment, f64)>,
     },
     /// `meta.json` holds a value that cannot be trusted (the field and the way past it named).
     #[error("meta.json: {reason}")]

@@ -138,7 +138,7 @@ fn cue_pose(cue: Cue, s_s: f64) -> Option<(DQuat, ArmAngles)> {
     match cue {
         Cue::TPose => Some((upright, ArmAngles::T_POSE)),
         Cue::NPose => Some((upright, ArmAngles::N_POSE)),
-        Cue::Rotate => None,
+        Cue::Rotate | Cue::MoveLeftUpperArm | Cue::MoveLeftForearm => None,
         Cue::MoveUpperArm => Some((
             upright,
             ArmAngles::new(30.0, 50.0 + 30.0 * swing, 0.0, 20.0, 0.0),
@@ -402,6 +402,16 @@ impl Simulator {
             let script = self.script_pose(self.script_time(t_s));
             blend(held(span.end_s), script, (t_s - span.end_s) / CUE_BLEND_S)
         }
+    }
+
+    /// Ground truth of every simulated arm at `t_s`, with its side.
+    pub fn truths_at(&self, t_s: f64) -> Vec<(crate::kinematics::Side, ArmAngles)> {
+        let side = if self.settings.left {
+            crate::kinematics::Side::Left
+        } else {
+            crate::kinematics::Side::Right
+        };
+        vec![(side, self.truth_at(t_s).angles)]
     }
 
     /// Ground truth at `t_s` (following any cues given so far).

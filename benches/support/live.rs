@@ -28,7 +28,7 @@ pub fn config(sensors: u8, rate_hz: f64, mode: Mode) -> Config {
     cfg.sensors = (0..sensors)
         .map(|id| SensorConfig {
             id,
-            segment: Segment::ALL[usize::from(id % SIM_SENSORS)],
+            segment: Segment::ALL[usize::from(id % SIM_SENSORS)].into(),
             fusion: mode,
         })
         .collect();

@@ -5,25 +5,65 @@
 //! the plain view structs of [`App`]. Must not do I/O nor read the engine any other way.
 
 use super::{
-    AnglesView, App, CalibrationView, ElbowView, FigureView, FilterView, GuidedView, HeadingView,
-    LinkView, RecordingView, SensorView, ShoulderView,
+    AnglesView, App, ArmView, CalibrationView, ElbowView, FigureView, FilterView, GuidedView,
+    HeadingView, LinkView, RecordingView, SensorView, ShoulderView,
 };
 use crate::calibration::Pose;
 use crate::config::Config;
 use crate::engine::status::{
-    AnglesStatus, FilterStatus, GuidedStatus, MagStatus, SensorStatus, Status,
+    AnglesStatus, FilterStatus, GuidedStatus, HeadingStatus, MagStatus, SensorStatus, Status,
 };
 use crate::fusion::Mode;
-use crate::kinematics::{JointPositions, Segment, SegmentOrientations, forward};
+use crate::kinematics::{BodySegment, JointPositions, SegmentOrientations, Side, forward};
+
+/// One tracked arm's part of the status: its side, angles, truth and heading correction (one
+/// arm: the top-level fields; both arms: `arms`).
+type ArmParts<'a> = (
+    Side,
+    Option<&'a AnglesStatus>,
+    Option<&'a AnglesStatus>,
+    &'a HeadingStatus,
+);
+
+/// Every tracked arm's part of `s`, in body order.
+fn arm_parts(s: &Status) -> Vec<ArmParts<'_>> {
+    match &s.arms {
+        Some(arms) => arms
+            .values()
+            .map(|a| {
+                (
+                    a.side,
+                    a.angles.as_ref(),
+                    a.sim_angles.as_ref(),
+                    &a.heading_correction,
+                )
+            })
+            .collect(),
+        None => vec![(
+            s.calibration.side.single().unwrap_or_default(),
+            s.angles.as_ref(),
+            s.sim_angles.as_ref(),
+            &s.heading_correction,
+        )],
+    }
+}
 
 impl App {
     /// A fresh view model for `cfg`, showing `source` in the header.
     pub fn new(cfg: &Config, source: String) -> App {
-        let model = cfg.body_model();
-        let ghost = figure(&forward(&model, &SegmentOrientations::IDENTITY));
+        let arms = cfg
+            .body()
+            .arms
+            .iter()
+            .map(|model| ArmView {
+                side: model.side,
+                ghost: figure(&forward(model, &SegmentOrientations::IDENTITY)),
+                ..ArmView::default()
+            })
+            .collect();
         App {
             source,
-            ghost,
+            arms,
             show_log: true,
             color: std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
             thresholds: cfg.ui.thresholds.clone(),
@@ -51,27 +91,29 @@ impl App {
         self.refresh_sensors(s);
         self.refresh_link(s);
         self.refresh_calibration(s);
-        self.refresh_heading(s);
-        self.refresh_kinematics(s);
+        self.refresh_arms(s);
         self.refresh_setup(s);
-        self.truth = s.sim_angles.as_ref().map(AnglesStatus::values);
     }
 
-    fn refresh_heading(&mut self, s: &Status) {
-        let h = &s.heading_correction;
-        self.heading = HeadingView {
-            mode: h.mode.to_string(),
-            elbow: h.elbow.filter(|e| e.active).map(|e| ElbowView {
-                offset_deg: e.offset_deg,
-                sigma_deg: e.sigma_deg,
-                drift_rate_deg_per_min: e.drift_deg_per_min,
-                needs_motion: e.needs_motion,
-            }),
-            shoulder: h.shoulder.map(|s| ShoulderView {
-                bound_deg: s.bound_deg,
-                reset_due: s.reset_due,
-            }),
-        };
+    /// Every arm's heading correction, angles, figure and truth.
+    fn refresh_arms(&mut self, s: &Status) {
+        let reset = std::mem::take(&mut self.reset_rom);
+        for (side, angles, truth, heading) in arm_parts(s) {
+            let i = match self.arms.iter().position(|a| a.side == side) {
+                Some(i) => i,
+                None => {
+                    self.arms.push(ArmView {
+                        side,
+                        ..ArmView::default()
+                    });
+                    self.arms.len() - 1
+                }
+            };
+            let arm = &mut self.arms[i];
+            arm.heading = heading_view(heading);
+            arm.truth = truth.map(AnglesStatus::values);
+            arm.refresh_kinematics(s.t, angles, reset);
+        }
     }
 
     fn refresh_link(&mut self, s: &Status) {
@@ -105,16 +147,17 @@ impl App {
 
     fn refresh_sensors(&mut self, s: &Status) {
         let cal_ago = s.calibration.made_at_s.map(|t| s.t - t);
-        let mut mapped: Vec<(Segment, &SensorStatus)> = s
+        let order = |seg: &BodySegment| (seg.side, seg.segment.index());
+        let mut mapped: Vec<(BodySegment, &SensorStatus)> = s
             .sensors
             .values()
             .filter_map(|h| Some((h.segment?, h)))
             .collect();
-        mapped.sort_by_key(|(seg, _)| seg.index());
+        mapped.sort_by_key(|(seg, _)| order(seg));
         self.sensors = mapped
             .iter()
             .map(|(seg, h)| SensorView {
-                segment: seg.name().into(),
+                segment: seg.to_string(),
                 quat_wxyz: h.quat.unwrap_or([0.0; 4]),
                 calibrated_ago_s: cal_ago,
                 slot: h.slot.clone(),
@@ -134,10 +177,10 @@ impl App {
             .setup
             .missing_segments
             .iter()
-            .map(|seg| seg.name().to_string())
+            .map(ToString::to_string)
             .collect();
         let mut filters: Vec<&FilterStatus> = s.filter.values().collect();
-        filters.sort_by_key(|f| f.segment.index());
+        filters.sort_by_key(|f| order(&f.segment));
         self.filters = filters.into_iter().map(filter_view).collect();
     }
 
@@ -155,9 +198,30 @@ impl App {
             c.guided = Some(mag_view(mag, s));
         }
     }
+}
 
-    fn refresh_kinematics(&mut self, s: &Status) {
-        let Some(a) = s.angles.as_ref() else {
+/// The heading correction as the filter pane and the header show it.
+fn heading_view(h: &HeadingStatus) -> HeadingView {
+    HeadingView {
+        mode: h.mode.to_string(),
+        elbow: h.elbow.filter(|e| e.active).map(|e| ElbowView {
+            offset_deg: e.offset_deg,
+            sigma_deg: e.sigma_deg,
+            drift_rate_deg_per_min: e.drift_deg_per_min,
+            needs_motion: e.needs_motion,
+        }),
+        shoulder: h.shoulder.map(|s| ShoulderView {
+            bound_deg: s.bound_deg,
+            reset_due: s.reset_due,
+        }),
+    }
+}
+
+impl ArmView {
+    /// This arm's angles `a` at `t`: figure, readings (range of motion reset when `reset`),
+    /// history.
+    fn refresh_kinematics(&mut self, t: f64, a: Option<&AnglesStatus>, reset: bool) {
+        let Some(a) = a else {
             self.figure = None;
             self.angles = None;
             return;
@@ -181,14 +245,14 @@ impl App {
             (a.elbow_flexion, true),
             (a.forearm_rotation, true),
         ];
-        let reset = std::mem::take(&mut self.reset_rom) || self.angles.is_none();
+        let reset = reset || self.angles.is_none();
         let view = self.angles.get_or_insert_with(AnglesView::default);
         view.update(values, reset);
         view.isb_deg = a
             .isb
             .map(|isb| ([isb.plane, isb.elevation, isb.rotation], isb.valid));
-        self.elbow_history.push(s.t, a.elbow_flexion);
-        self.elevation_history.push(s.t, a.shoulder_elevation);
+        self.elbow_history.push(t, a.elbow_flexion);
+        self.elevation_history.push(t, a.shoulder_elevation);
     }
 }
 
@@ -229,7 +293,7 @@ fn filter_view(f: &FilterStatus) -> FilterView {
         Mode::Host9d => "host 9D",
     };
     FilterView {
-        segment: f.segment.name().into(),
+        segment: f.segment.to_string(),
         source: source.into(),
         state: f.state.to_string(),
         at_rest: f.rest.unwrap_or(false),
@@ -338,7 +402,7 @@ fn mag_view(mag: &MagStatus, s: &Status) -> GuidedView {
             .values()
             .find(|h| h.id == id)
             .and_then(|h| h.segment)
-            .map_or_else(|| id.to_string(), |seg| seg.name().to_string())
+            .map_or_else(|| id.to_string(), |seg| seg.to_string())
     };
     let detail = mag
         .coverage

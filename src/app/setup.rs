@@ -6,7 +6,7 @@
 
 use super::App;
 use crate::engine::status::{AssignmentState, Status};
-use crate::setup::assign::{ORDER, instruction};
+use crate::setup::assign::{instruction, order};
 
 /// How long a set-up mistake found after calibrating stays on screen, s.
 pub const SETUP_WARNING_SHOWN_S: f64 = 10.0;
@@ -73,7 +73,7 @@ impl App {
         let identified = st.identify.as_ref().and_then(|i| {
             Some(IdentifiedView {
                 id: i.sensor?,
-                segment: i.segment.map(|seg| seg.name().to_string()),
+                segment: i.segment.map(|seg| seg.to_string()),
                 slot: i.slot.clone(),
                 rate_dps: i.rate_dps.unwrap_or(0.0),
                 moving: i.moving,
@@ -97,7 +97,7 @@ impl App {
                 .iter()
                 .map(|a| AbsentView {
                     id: a.id,
-                    segment: a.segment.name().to_string(),
+                    segment: a.segment.to_string(),
                     sentence: a.sentence.clone(),
                 })
                 .collect(),
@@ -113,7 +113,7 @@ fn slot_label(s: &Status, id: u8) -> Option<String> {
 /// The segment sensor `id` is mapped to now.
 fn segment_of(s: &Status, id: u8) -> Option<String> {
     let seg = s.sensors.values().find(|h| h.id == id)?.segment?;
-    Some(seg.name().to_string())
+    Some(seg.to_string())
 }
 
 fn identify_overlay(named: Option<&IdentifiedView>) -> SetupOverlay {
@@ -176,8 +176,8 @@ fn assignment_overlay(s: &Status) -> Option<SetupOverlay> {
                 title: format!(
                     "Sensor assignment {}/{}: move the {}",
                     a.step_index.unwrap_or(0) + 1,
-                    ORDER.len(),
-                    segment.name().replace('_', " ")
+                    order(s.calibration.side).len(),
+                    segment.label()
                 ),
                 lines: vec![
                     format!("{} ({phase})", instruction(segment)),
@@ -196,7 +196,7 @@ fn assignment_overlay(s: &Status) -> Option<SetupOverlay> {
                     let mut what = vec![format!("{seg}: sensor {id}")];
                     what.extend(slot_label(s, id));
                     match segment_of(s, id) {
-                        Some(n) if n == seg.name() => {}
+                        Some(n) if n == seg.to_string() => {}
                         Some(n) => what.push(format!("now {n}")),
                         None => what.push("now unmapped".into()),
                     }

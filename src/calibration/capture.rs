@@ -5,8 +5,9 @@
 
 use glam::{DQuat, DVec4};
 
+use super::body::{BodyCapture, SensorCapture};
 use crate::calibration::Pose;
-use crate::kinematics::{Segment, rotation_angle};
+use crate::kinematics::{BodySegment, Segment, rotation_angle};
 
 /// Re-alignment passes of the average: each pass flips samples to the hemisphere of the
 /// current mean, so one sample of the "wrong" sign at the start cannot bias the result.
@@ -36,19 +37,19 @@ pub enum CaptureError {
     #[error("no {segment} samples in the window")]
     Empty {
         /// The silent sensor.
-        segment: Segment,
+        segment: BodySegment,
     },
     /// A sensor's samples are not finite unit-able quaternions, or cancel out.
     #[error("{segment} samples have no average (invalid or opposed quaternions)")]
     Invalid {
         /// The sensor with bad data.
-        segment: Segment,
+        segment: BodySegment,
     },
     /// A sensor moved during the window.
     #[error("{segment} moving: orientation spread {spread_deg:.1}° > {threshold_deg:.1}°")]
     Moving {
         /// The sensor that moved most.
-        segment: Segment,
+        segment: BodySegment,
         /// Its spread: the largest angle of a short running mean from the window mean (degrees).
         spread_deg: f64,
         /// The threshold it exceeded (degrees).
@@ -115,42 +116,74 @@ fn spread_from(mean: DQuat, samples: &[DQuat]) -> (f64, usize) {
     worst
 }
 
-/// Capture `pose` from each sensor's window samples (in [`Segment::ALL`] order). Fails on an
-/// empty window, invalid data, or when any sensor's spread exceeds `threshold_deg` (the
-/// sensor that moved most is named).
+impl CaptureError {
+    /// The sensor it is about.
+    pub fn segment(&self) -> BodySegment {
+        match self {
+            CaptureError::Empty { segment }
+            | CaptureError::Invalid { segment }
+            | CaptureError::Moving { segment, .. } => *segment,
+        }
+    }
+}
+
+/// Capture `pose` from each sensor's window samples. Fails on an empty window, invalid data,
+/// or when any sensor's spread exceeds `threshold_deg` (the sensor that moved most is named).
+pub fn capture_body(
+    pose: Pose,
+    samples: &[(BodySegment, &[DQuat])],
+    threshold_deg: f64,
+) -> Result<BodyCapture, CaptureError> {
+    let mut sensors = Vec::with_capacity(samples.len());
+    let mut worst = Vec::with_capacity(samples.len());
+    for &(segment, window) in samples {
+        if window.is_empty() {
+            return Err(CaptureError::Empty { segment });
+        }
+        let mean = average_orientation(window).ok_or(CaptureError::Invalid { segment })?;
+        let (spread_deg, worst_sample) = spread_from(mean, window);
+        worst.push(worst_sample);
+        sensors.push(SensorCapture {
+            segment,
+            mean,
+            spread_deg,
+            samples: window.len(),
+        });
+    }
+    let moving = sensors
+        .iter()
+        .zip(&worst)
+        .filter(|(s, _)| s.spread_deg.is_nan() || s.spread_deg > threshold_deg)
+        .max_by(|a, b| a.0.spread_deg.total_cmp(&b.0.spread_deg));
+    if let Some((s, &worst_sample)) = moving {
+        return Err(CaptureError::Moving {
+            segment: s.segment,
+            spread_deg: s.spread_deg,
+            threshold_deg,
+            worst_sample,
+        });
+    }
+    Ok(BodyCapture { pose, sensors })
+}
+
+/// Capture `pose` from one arm's three sensors' window samples (in [`Segment::ALL`] order;
+/// see [`capture_body`]); errors name the segments without a side.
 pub fn capture_pose(
     pose: Pose,
     samples: [&[DQuat]; 3],
     threshold_deg: f64,
 ) -> Result<PoseCapture, CaptureError> {
-    let mut mean = [DQuat::IDENTITY; 3];
-    let mut spread_deg = [0.0; 3];
-    let mut worst = [0; 3];
-    for segment in Segment::ALL {
-        let i = segment.index();
-        if samples[i].is_empty() {
-            return Err(CaptureError::Empty { segment });
-        }
-        mean[i] = average_orientation(samples[i]).ok_or(CaptureError::Invalid { segment })?;
-        (spread_deg[i], worst[i]) = spread_from(mean[i], samples[i]);
-    }
-    let moving = Segment::ALL
+    let named: Vec<(BodySegment, &[DQuat])> = Segment::ALL
         .into_iter()
-        .filter(|s| spread_deg[s.index()].is_nan() || spread_deg[s.index()] > threshold_deg)
-        .max_by(|a, b| spread_deg[a.index()].total_cmp(&spread_deg[b.index()]));
-    if let Some(segment) = moving {
-        return Err(CaptureError::Moving {
-            segment,
-            spread_deg: spread_deg[segment.index()],
-            threshold_deg,
-            worst_sample: worst[segment.index()],
-        });
-    }
+        .map(|s| (BodySegment::unsided(s), samples[s.index()]))
+        .collect();
+    let body = capture_body(pose, &named, threshold_deg)?;
+    let at = |i: usize| body.sensors[i];
     Ok(PoseCapture {
         pose,
-        mean,
-        spread_deg,
-        samples: samples.map(<[DQuat]>::len),
+        mean: [0, 1, 2].map(|i| at(i).mean),
+        spread_deg: [0, 1, 2].map(|i| at(i).spread_deg),
+        samples: [0, 1, 2].map(|i| at(i).samples),
     })
 }
 
@@ -197,7 +230,7 @@ mod tests {
                 spread_deg,
                 ..
             }) => {
-                assert_eq!(segment, Segment::Forearm);
+                assert_eq!(segment, BodySegment::unsided(Segment::Forearm));
                 assert!(spread_deg > 9.0 && spread_deg < 11.0, "{spread_deg}");
             }
             other => panic!("expected Moving, got {other:?}"),
@@ -213,10 +246,7 @@ mod tests {
         let err = capture_pose(Pose::TPose, [&still, &moving, &still], 5.0);
         assert!(matches!(
             err,
-            Err(CaptureError::Moving {
-                segment: Segment::UpperArm,
-                ..
-            })
+            Err(CaptureError::Moving { segment, .. }) if segment.segment == Segment::UpperArm
         ));
     }
 
@@ -227,7 +257,7 @@ mod tests {
         assert_eq!(
             err,
             Err(CaptureError::Empty {
-                segment: Segment::UpperArm
+                segment: BodySegment::unsided(Segment::UpperArm)
             })
         );
         let nan = [DQuat::from_xyzw(f64::NAN, 0.0, 0.0, 1.0)];
@@ -235,7 +265,7 @@ mod tests {
         assert_eq!(
             err,
             Err(CaptureError::Invalid {
-                segment: Segment::Torso
+                segment: BodySegment::TORSO
             })
         );
     }

@@ -5,10 +5,10 @@
 use glam::DQuat;
 
 use crate::calibration::{
-    Calibration, CalibrationQuality, CaptureError, Pose, PoseCapture, Settings, capture_pose,
-    solve_tpose, solve_tpose_npose,
+    BodyCapture, Calibration, CaptureError, Pose, Settings, capture_body, solve_body_tpose,
+    solve_body_tpose_npose,
 };
-use crate::kinematics::{Segment, Side};
+use crate::kinematics::{Arms, BodySegment};
 
 /// Timing of the guided sequence.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,7 +73,7 @@ pub enum Phase {
         rejection: Option<CaptureError>,
     },
     /// Finished; the new calibration is current.
-    Done(Box<CalibrationQuality>),
+    Done(Box<Calibration>),
     /// Gave up, with the reason.
     Failed(String),
 }
@@ -103,8 +103,8 @@ pub fn pose_label(pose: Pose) -> &'static str {
 /// The result of a finished sequence, returned once by [`GuidedCalibration::tick`].
 #[derive(Debug, Clone, PartialEq)]
 pub enum GuidedOutcome {
-    /// A new calibration is current; its quality report.
-    Calibrated(Box<CalibrationQuality>),
+    /// A new calibration is current (with its quality report).
+    Calibrated(Box<Calibration>),
     /// The sequence failed; the reason.
     Failed(String),
 }
@@ -115,7 +115,8 @@ struct Capturing {
     pose: Pose,
     window_start_s: f64,
     first_start_s: f64,
-    samples: [Vec<DQuat>; 3],
+    /// Every segment of the body with its window's samples.
+    samples: Vec<(BodySegment, Vec<DQuat>)>,
     rejection: Option<CaptureError>,
 }
 
@@ -124,29 +125,30 @@ enum Step {
     Idle,
     Countdown { pose: Pose, until_s: f64 },
     Capturing(Box<Capturing>),
-    Done(Box<CalibrationQuality>),
+    Done(Box<Calibration>),
     Failed(String),
 }
 
 /// The guided calibration state machine, owning the current calibration and its undo stack.
+/// Every pose is captured from every sensor of the body at once (both arms out, both down).
 #[derive(Debug, Clone)]
 pub struct GuidedCalibration {
-    side: Side,
+    arms: Arms,
     settings: Settings,
     timing: GuidedSettings,
     kind: GuidedKind,
     step: Step,
     now_s: f64,
-    tpose: Option<PoseCapture>,
+    tpose: Option<BodyCapture>,
     current: Option<Calibration>,
     undo_stack: Vec<Option<Calibration>>,
 }
 
 impl GuidedCalibration {
-    /// An idle machine with no calibration.
-    pub fn new(side: Side, settings: Settings, timing: GuidedSettings) -> Self {
+    /// An idle machine with no calibration, for a body with `arms`.
+    pub fn new(arms: Arms, settings: Settings, timing: GuidedSettings) -> Self {
         GuidedCalibration {
-            side,
+            arms,
             settings,
             timing,
             kind: GuidedKind::Full,
@@ -198,14 +200,25 @@ impl GuidedCalibration {
         self.tpose = None;
     }
 
-    /// Feed one sensor sample (every sample may be pushed; only capture windows keep them).
-    pub fn push(&mut self, now_s: f64, segment: Segment, q: DQuat) {
+    /// Feed one sensor sample of `segment` (resolved to its arm; every sample may be pushed,
+    /// only capture windows keep them, and only of the body's segments).
+    pub fn push(&mut self, now_s: f64, segment: BodySegment, q: DQuat) {
         if let Step::Capturing(c) = &mut self.step
             && now_s >= c.window_start_s
             && q.is_finite()
+            && let Some((_, v)) = c.samples.iter_mut().find(|(s, _)| *s == segment)
         {
-            c.samples[segment.index()].push(q);
+            v.push(q);
         }
+    }
+
+    /// An empty window for every segment of the body.
+    fn empty_window(&self) -> Vec<(BodySegment, Vec<DQuat>)> {
+        self.arms
+            .segments()
+            .into_iter()
+            .map(|s| (s, Vec::new()))
+            .collect()
     }
 
     /// Advance time; returns the outcome once, when a sequence finishes.
@@ -213,18 +226,21 @@ impl GuidedCalibration {
         self.now_s = now_s;
         match &mut self.step {
             Step::Countdown { pose, until_s } if now_s >= *until_s => {
+                let pose = *pose;
+                let samples = self.empty_window();
                 self.step = Step::Capturing(Box::new(Capturing {
-                    pose: *pose,
+                    pose,
                     window_start_s: now_s,
                     first_start_s: now_s,
-                    samples: Default::default(),
+                    samples,
                     rejection: None,
                 }));
                 None
             }
             Step::Capturing(c) if now_s - c.window_start_s >= self.timing.capture_s => {
-                let samples = [&c.samples[0][..], &c.samples[1][..], &c.samples[2][..]];
-                match capture_pose(c.pose, samples, self.settings.stillness_threshold_deg) {
+                let samples: Vec<(BodySegment, &[DQuat])> =
+                    c.samples.iter().map(|(s, v)| (*s, v.as_slice())).collect();
+                match capture_body(c.pose, &samples, self.settings.stillness_threshold_deg) {
                     Ok(capture) => self.captured(capture, now_s),
                     Err(e) if now_s - c.first_start_s >= self.timing.timeout_s => {
                         let reason = format!(
@@ -236,7 +252,9 @@ impl GuidedCalibration {
                     Err(e) => {
                         c.rejection = Some(e);
                         c.window_start_s = now_s;
-                        c.samples = Default::default();
+                        for (_, v) in &mut c.samples {
+                            v.clear();
+                        }
                         None
                     }
                 }
@@ -246,8 +264,9 @@ impl GuidedCalibration {
     }
 
     /// A pose was captured: move on to the next pose, or solve.
-    fn captured(&mut self, capture: PoseCapture, now_s: f64) -> Option<GuidedOutcome> {
-        let solved = match (self.kind, capture.pose, self.tpose) {
+    fn captured(&mut self, capture: BodyCapture, now_s: f64) -> Option<GuidedOutcome> {
+        let sides = self.arms.sides();
+        let solved = match (self.kind, capture.pose, self.tpose.take()) {
             (GuidedKind::Full, Pose::TPose, _) => {
                 self.tpose = Some(capture);
                 self.step = Step::Countdown {
@@ -257,11 +276,11 @@ impl GuidedCalibration {
                 return None;
             }
             (GuidedKind::Full, _, Some(t)) => {
-                solve_tpose_npose(&t, &capture, self.side, &self.settings)
+                solve_body_tpose_npose(&t, &capture, sides, &self.settings)
             }
-            (GuidedKind::TPoseOnly, _, _) => solve_tpose(&capture, self.side, &self.settings),
+            (GuidedKind::TPoseOnly, _, _) => solve_body_tpose(&capture, sides, &self.settings),
             (GuidedKind::HeadingReset, _, _) => match &self.current {
-                Some(current) => Ok(current.heading_reset(&capture)),
+                Some(current) => current.heading_reset(&capture),
                 None => return self.fail("heading reset needs a calibration first".into()),
             },
             (GuidedKind::Full, _, None) => {
@@ -270,10 +289,10 @@ impl GuidedCalibration {
         };
         match solved {
             Ok(calibration) => {
-                let quality = Box::new(calibration.quality.clone());
+                let done = Box::new(calibration.clone());
                 self.adopt(Some(calibration));
-                self.step = Step::Done(quality.clone());
-                Some(GuidedOutcome::Calibrated(quality))
+                self.step = Step::Done(done.clone());
+                Some(GuidedOutcome::Calibrated(done))
             }
             Err(e) => self.fail(e.to_string()),
         }
@@ -313,9 +332,9 @@ impl GuidedCalibration {
         self.current.as_ref()
     }
 
-    /// The quality report of the calibration in force, to add what later checks find.
-    pub fn current_quality_mut(&mut self) -> Option<&mut CalibrationQuality> {
-        self.current.as_mut().map(|c| &mut c.quality)
+    /// The calibration in force, to add what later checks find to its quality reports.
+    pub fn current_mut(&mut self) -> Option<&mut Calibration> {
+        self.current.as_mut()
     }
 
     /// The running sequence's kind (meaningful when not idle).
@@ -345,7 +364,7 @@ impl GuidedCalibration {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::earth_from_body;
+    use crate::kinematics::{Segment, Side, earth_from_body};
 
     const DT_S: f64 = 0.01;
 
@@ -371,7 +390,8 @@ mod tests {
                 } else {
                     0.0
                 };
-                m.push(t, s, raw(pose, wobble)[s.index()]);
+                let seg = BodySegment::unsided(s);
+                m.push(t, seg, raw(pose, wobble)[s.index()]);
             }
             if let Some(outcome) = m.tick(t) {
                 return Some(outcome);
@@ -382,7 +402,7 @@ mod tests {
     }
 
     fn machine() -> GuidedCalibration {
-        GuidedCalibration::new(Side::Right, Settings::DEFAULT, GuidedSettings::DEFAULT)
+        GuidedCalibration::new(Arms::Right, Settings::DEFAULT, GuidedSettings::DEFAULT)
     }
 
     #[test]
@@ -433,7 +453,7 @@ mod tests {
         );
         assert!(matches!(m.phase(), Phase::Done(_)));
         let cal = m.current().expect("calibrated").clone();
-        assert!((cal.heading_rad[1] - 0.3).abs() < 1e-6);
+        assert!((cal.primary().heading_rad[1] - 0.3).abs() < 1e-6);
         assert_eq!(m.undo_depth(), 1);
         assert!(m.undo());
         assert!(m.current().is_none());
@@ -449,7 +469,7 @@ mod tests {
             Phase::Capturing {
                 rejection: Some(CaptureError::Moving { segment, .. }),
                 ..
-            } => assert_eq!(segment, Segment::Forearm),
+            } => assert_eq!(segment, BodySegment::unsided(Segment::Forearm)),
             other => panic!("{other:?}"),
         }
         assert!(m.current().is_none());
@@ -503,7 +523,7 @@ mod tests {
             "{outcome:?}"
         );
         let after = m.current().expect("reset");
-        assert_eq!(after.mounting, before.mounting);
+        assert_eq!(after.primary().mounting, before.primary().mounting);
         assert_eq!(m.undo_depth(), 2);
     }
 }

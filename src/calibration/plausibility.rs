@@ -40,6 +40,12 @@ pub enum SetupFault {
         /// The side configured.
         configured: Side,
     },
+    /// Both arms tracked, and each swung down as the other does: the left and right arm
+    /// boards are on each other's arm.
+    ArmsSwapped,
+    /// Both arms tracked, and this one swung down as the other does (its boards on the other
+    /// arm, or its N-pose held with the arm raised).
+    Mirrored,
 }
 
 impl SetupFault {
@@ -62,6 +68,14 @@ impl SetupFault {
                     configured.name()
                 )
             }
+            SetupFault::ArmsSwapped => "the left and right arm boards look swapped: each arm \
+                swung down as the other does. Swap them (guided assignment `a`, or the \
+                [[sensor]] map) and calibrate again"
+                .to_string(),
+            SetupFault::Mirrored => "this arm swung down as the other arm does: are its boards \
+                on the other arm (the [[sensor]] map), or was the N-pose held with it raised? \
+                Calibrate again"
+                .to_string(),
         }
     }
 }

@@ -143,6 +143,16 @@ impl CalibrationQuality {
         self.warnings.push(message);
     }
 
+    /// Replace suspected mistake `old` by `new` (and its warning), if `old` is suspected.
+    pub fn replace_suspect(&mut self, old: SetupFault, new: SetupFault) {
+        if let Some(i) = self.suspected.iter().position(|f| *f == old) {
+            let message = old.message();
+            self.suspected.remove(i);
+            self.warnings.retain(|w| *w != message);
+            self.suspect(new);
+        }
+    }
+
     /// Record a suspected set-up mistake: its warning goes before the others (the headless
     /// report and the overlay show the first).
     pub fn suspect(&mut self, fault: SetupFault) {
@@ -159,6 +169,20 @@ impl CalibrationQuality {
 /// Why a solve failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
+    /// A capture has no sensors of an arm the body has.
+    #[error("the {side} arm's sensors are not in the capture")]
+    MissingArm {
+        /// The arm.
+        side: Side,
+    },
+    /// One arm's solve failed (a body with both arms).
+    #[error("{side} arm: {cause}")]
+    OnArm {
+        /// The arm.
+        side: Side,
+        /// Why.
+        cause: Box<SolveError>,
+    },
     /// A capture of the wrong pose was passed.
     #[error("expected a {expected} capture, got {got}")]
     WrongPose {
@@ -217,7 +241,7 @@ pub enum SolveError {
 
 /// A solved calibration: mounting M_i and heading ψ_i (K_i = earth_from_body(ψ_i)) per sensor.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Calibration {
+pub struct ArmCalibration {
     /// The arm the sensors are on.
     pub side: Side,
     /// Shared or independent headings.
@@ -230,7 +254,7 @@ pub struct Calibration {
     pub quality: CalibrationQuality,
 }
 
-impl Calibration {
+impl ArmCalibration {
     /// K_i of one sensor.
     pub fn earth_from_body(&self, segment: Segment) -> DQuat {
         earth_from_body(self.heading_rad[segment.index()])
@@ -247,7 +271,7 @@ impl Calibration {
         }))
     }
 
-    /// One raw sensor quaternion → its segment's orientation (see [`Calibration::apply`]).
+    /// One raw sensor quaternion → its segment's orientation (see [`ArmCalibration::apply`]).
     pub fn apply_one(&self, segment: Segment, raw: DQuat) -> DQuat {
         let i = segment.index();
         let k = earth_from_body(self.heading_rad[i]);
@@ -256,7 +280,7 @@ impl Calibration {
 
     /// Re-solve only the headings from a fresh capture of a known pose, keeping the mountings:
     /// the quick fix for yaw drift. Shared mode averages the three sensors' headings.
-    pub fn heading_reset(&self, capture: &PoseCapture) -> Calibration {
+    pub fn heading_reset(&self, capture: &PoseCapture) -> ArmCalibration {
         let pose = capture.pose.orientations(self.side).as_array();
         let k0_inv = earth_from_body(0.0).conjugate();
         let mut headings = [0.0; 3];
@@ -287,7 +311,7 @@ impl Calibration {
                 capture.pose
             ));
         }
-        Calibration {
+        ArmCalibration {
             heading_rad: headings,
             quality,
             ..self.clone()
@@ -300,11 +324,11 @@ impl Calibration {
         heading_rad: [f64; 3],
         tpose: &PoseCapture,
         quality: CalibrationQuality,
-    ) -> Calibration {
+    ) -> ArmCalibration {
         let mounting = std::array::from_fn(|i| {
             (earth_from_body(heading_rad[i]).conjugate() * tpose.mean[i]).normalize()
         });
-        Calibration {
+        ArmCalibration {
             side,
             heading_mode,
             mounting,
@@ -321,7 +345,7 @@ pub fn solve_tpose(
     tpose: &PoseCapture,
     side: Side,
     settings: &Settings,
-) -> Result<Calibration, SolveError> {
+) -> Result<ArmCalibration, SolveError> {
     expect_pose(tpose, Pose::TPose)?;
     let (heading, tilt_deg) = torso_forward_heading(tpose.mean[0], settings.torso_forward_axis)?;
     let mut quality = CalibrationQuality::new(CalibrationMethod::TPose, &[tpose]);
@@ -334,7 +358,7 @@ pub fn solve_tpose(
                 .to_owned(),
         );
     }
-    Ok(Calibration::from_headings(
+    Ok(ArmCalibration::from_headings(
         side,
         settings.heading_mode,
         [heading; 3],
@@ -353,7 +377,7 @@ pub fn solve_tpose_npose(
     npose: &PoseCapture,
     side: Side,
     settings: &Settings,
-) -> Result<Calibration, SolveError> {
+) -> Result<ArmCalibration, SolveError> {
     expect_pose(tpose, Pose::TPose)?;
     expect_pose(npose, Pose::NPose)?;
     let torso_deg = rotation_angle(tpose.mean[0], npose.mean[0]).to_degrees();
@@ -391,7 +415,7 @@ pub fn solve_tpose_npose(
             note_torso_vs_arms(&mut quality, torso_heading, arm_heading, side);
         }
     }
-    Ok(Calibration::from_headings(
+    Ok(ArmCalibration::from_headings(
         side,
         settings.heading_mode,
         headings,

@@ -245,8 +245,9 @@ pub fn apply_subject(cfg: &mut Config, name: &str) -> anyhow::Result<()> {
     let Some(p) = load_subject(name)? else {
         return Ok(());
     };
-    cfg.body.side = p.side;
+    cfg.set_arms(p.arms());
     cfg.body.segments_m = p.segments_m;
+    cfg.body.segments_left_m = p.segments_left_m;
     if !p.sensors.is_empty() {
         let old = std::mem::take(&mut cfg.sensors);
         cfg.sensors = p
@@ -270,9 +271,12 @@ pub fn apply_subject(cfg: &mut Config, name: &str) -> anyhow::Result<()> {
 /// no profile yet.
 pub fn subject_profile(cfg: &Config, name: &str) -> anyhow::Result<(SubjectProfile, bool)> {
     let saved = load_subject(name)?;
-    let map: Vec<(u8, crate::kinematics::Segment)> =
-        cfg.sensors.iter().map(|s| (s.id, s.segment)).collect();
-    let mut p = SubjectProfile::new(name, cfg.body.side, cfg.body.segments_m, &map);
+    let map: Vec<(u8, crate::kinematics::BodySegment)> = cfg
+        .sensor_map()
+        .into_iter()
+        .map(|(id, s, _)| (id, s))
+        .collect();
+    let mut p = SubjectProfile::for_body(name, &cfg.body, &map);
     let new = saved.is_none();
     p.calibration = saved.and_then(|s| s.calibration);
     Ok((p, new))

@@ -30,10 +30,10 @@ use crate::calibration::{Calibration, HeadingMode, Pose};
 use crate::config::Config;
 use crate::engine::Sampling;
 use crate::engine::offline::{OfflineInput, OfflineOptions};
-use crate::kinematics::{Segment, Side};
+use crate::kinematics::{Arms, BodySegment, Side};
 use crate::protocol::Sample;
 use crate::recording::RecordingError;
-use crate::recording::csv::write_row;
+use crate::recording::csv::{header, write_body_row};
 use crate::recording::session::SkippedRows;
 use csv_in::{Row, input_error, parse_rows};
 
@@ -122,7 +122,7 @@ pub struct SensorAlias {
     /// Sensor name as it appears in the `sensor` column.
     pub name: String,
     /// The segment it is on.
-    pub segment: Segment,
+    pub segment: BodySegment,
 }
 
 impl FromStr for SensorAlias {
@@ -131,7 +131,7 @@ impl FromStr for SensorAlias {
         let (name, segment) = s
             .split_once('=')
             .ok_or_else(|| format!("'{s}' is not NAME=SEGMENT"))?;
-        let segment = segment.parse::<Segment>().map_err(|e| e.to_string())?;
+        let segment = segment.parse::<BodySegment>().map_err(|e| e.to_string())?;
         Ok(SensorAlias {
             name: name.to_owned(),
             segment,
@@ -271,7 +271,7 @@ fn csv_options(args: &ProcessArgs) -> anyhow::Result<ProcessOptions> {
             segment: s.segment,
         });
     }
-    let calibration = subject_calibration(args, subject.as_ref(), cfg.body.side)?;
+    let calibration = subject_calibration(args, subject.as_ref(), cfg.body.arms())?;
     Ok(ProcessOptions {
         cfg,
         calibrate: args.calibrate.clone(),
@@ -403,7 +403,7 @@ fn process_subject(
 fn subject_calibration(
     args: &ProcessArgs,
     subject: Option<&crate::config::subjects::SubjectProfile>,
-    side: Side,
+    arms: Arms,
 ) -> anyhow::Result<Option<Calibration>> {
     if !args.calibrate.is_empty() {
         return Ok(None);
@@ -421,12 +421,11 @@ fn subject_calibration(
             p.name
         );
     };
-    if saved.calibration.side != side {
+    if saved.calibration.kind() != arms {
         anyhow::bail!(
-            "--subject {}: the saved calibration is for the {} arm, not the {}",
+            "--subject {}: the saved calibration is for arms {}, not {arms}",
             p.name,
-            saved.calibration.side.name(),
-            side.name()
+            saved.calibration.kind()
         );
     }
     eprintln!(
@@ -438,13 +437,13 @@ fn subject_calibration(
 
 /// Print what was done and how good the calibration is (stderr: stdout stays clean).
 fn report(summary: &ProcessSummary, output: &Path) {
-    let q = &summary.calibration.quality;
+    let cal = &summary.calibration;
     eprintln!(
         "armcap process: {} rows in, {} rows out → {}; calibration: {}",
         summary.rows_in,
         summary.rows_out,
         output.display(),
-        q.summary()
+        cal.summary()
     );
     if let Some((line, why)) = &summary.skipped.first {
         eprintln!(
@@ -452,7 +451,7 @@ fn report(summary: &ProcessSummary, output: &Path) {
             summary.skipped.count
         );
     }
-    for warning in &q.warnings {
+    for warning in &cal.warnings() {
         eprintln!("armcap process: warning: {warning}");
     }
     for n in &summary.notes {
@@ -504,18 +503,19 @@ pub fn process_text(
             .collect(),
         ..OfflineInput::default()
     };
-    let run =
-        crate::engine::offline::run(&cfg, input, &opts).map_err(|e| run_error(e, &rows, file))?;
+    let run = crate::engine::offline::run(&cfg, input, &opts)
+        .map_err(|e| run_error(e, &rows, cfg.body.arms(), file))?;
     let calibration = run
         .timeline
         .as_ref()
         .and_then(|t| t.entries().iter().find_map(|(_, c)| c.clone()))
         .ok_or_else(|| input_error(file, None, "no calibration".into()))?;
-    writeln!(out, "{OUTPUT_HEADER}")?;
+    writeln!(out, "{}", header(cfg.body.arms().sides()))?;
     let mut rows_out = 0;
     for f in &run.frames {
-        if let Some(o) = &f.output {
-            write_row(out, f.t_s, &o.angles, &o.positions)?;
+        let arms: Option<Vec<_>> = f.arms.iter().map(|a| a.output).collect();
+        if let Some(arms) = arms {
+            write_body_row(out, f.t_s, &arms)?;
             rows_out += 1;
         }
     }
@@ -549,10 +549,15 @@ fn check_calibrate(specs: &[(Pose, f64)], saved: bool) -> Result<(), ProcessErro
 
 /// The rows as the board samples of the configured sensor ids.
 fn timed_samples(rows: &[Row], cfg: &Config, file: &str) -> Result<Vec<TimedSample>, ProcessError> {
-    let id_of = |seg: Segment| cfg.sensors.iter().find(|s| s.segment == seg).map(|s| s.id);
+    let arms = cfg.body.arms();
+    let map = cfg.sensor_map();
+    let id_of = |seg: BodySegment| map.iter().find(|s| s.1 == seg).map(|s| s.0);
     rows.iter()
         .map(|row| {
-            let id = id_of(row.segment).ok_or_else(|| {
+            let seg = row.segment.resolve(arms).map_err(|why| {
+                input_error(file, Some(row.line), format!("{}: {why}", row.segment))
+            })?;
+            let id = id_of(seg).ok_or_else(|| {
                 input_error(
                     file,
                     Some(row.line),
@@ -577,7 +582,7 @@ fn timed_samples(rows: &[Row], cfg: &Config, file: &str) -> Result<Vec<TimedSamp
 }
 
 /// An offline run's error as the CSV's: a subject who moved is named at the row that moved.
-fn run_error(e: RecordingError, rows: &[Row], file: &str) -> ProcessError {
+fn run_error(e: RecordingError, rows: &[Row], cfg_arms: Arms, file: &str) -> ProcessError {
     match e {
         RecordingError::Calibration {
             pose,
@@ -587,7 +592,7 @@ fn run_error(e: RecordingError, rows: &[Row], file: &str) -> ProcessError {
         } => {
             let line = moved.and_then(|(seg, t)| {
                 rows.iter()
-                    .find(|r| r.segment == seg && r.t_s == t)
+                    .find(|r| r.segment.resolve(cfg_arms) == Ok(seg) && r.t_s == t)
                     .map(|r| r.line)
             });
             let what = if moved.is_some() {
@@ -608,7 +613,7 @@ mod tests {
     #[test]
     fn flag_values_parse_and_reject() {
         let alias: SensorAlias = "imu7=forearm".parse().expect("alias");
-        assert_eq!(alias.segment, Segment::Forearm);
+        assert_eq!(alias.segment.to_string(), "forearm");
         assert!("imu7".parse::<SensorAlias>().is_err());
         assert!("imu7=elbow".parse::<SensorAlias>().is_err());
         assert!(check_calibrate(&[(Pose::NPose, 1.0)], false).is_err());

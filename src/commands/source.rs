@@ -71,7 +71,12 @@ pub fn start(cfg: &Config, args: &MonitorArgs) -> anyhow::Result<Driver> {
     let mut driver = match &args.replay {
         Some(dir) => {
             if lsl {
-                let sink = LslSink::new(&cfg.lsl, engine.source_label(), LslStamp::Playback);
+                let sink = LslSink::new(
+                    &cfg.lsl,
+                    engine.source_label(),
+                    LslStamp::Playback,
+                    cfg.body.arms().sides(),
+                );
                 engine.add_sink(Box::new(sink));
             }
             start_replay(dir, cfg, engine, args.speed)?
@@ -100,7 +105,12 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
             SourceKind::Serial => cfg.source.port.as_str(),
         };
         let clock = LslStamp::Session(crate::lsl::LslClock::for_epoch(epoch));
-        engine.add_sink(Box::new(LslSink::new(&cfg.lsl, source, clock)));
+        engine.add_sink(Box::new(LslSink::new(
+            &cfg.lsl,
+            source,
+            clock,
+            cfg.body.arms().sides(),
+        )));
     }
     let connector: Box<dyn Connector> = match cfg.source.kind {
         SourceKind::Sim => {

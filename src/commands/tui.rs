@@ -47,7 +47,7 @@ pub fn run(args: &MonitorArgs, cfg: &Config) -> anyhow::Result<()> {
     app.replay = args.replay.is_some();
     let missing = driver.engine().status(0.0).setup.missing_segments;
     if !missing.is_empty() {
-        let names: Vec<&str> = missing.iter().map(|s| s.name()).collect();
+        let names: Vec<String> = missing.iter().map(ToString::to_string).collect();
         log::warn!(
             "config: no sensor is mapped to {}: no joint angles ([[sensor]] entries replace the \
              three defaults; map all three)",

@@ -11,7 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::calibration::Calibration;
-use crate::kinematics::{Segment, Side};
+use crate::kinematics::{Arms, BodySegment, Side};
 
 /// Directory of the profiles inside the armcap data directory.
 const DIR_NAME: &str = "subjects";
@@ -24,8 +24,8 @@ const MAX_NAME_CHARS: usize = 64;
 pub struct AssignedSensor {
     /// Sensor id as the device sends it.
     pub id: u8,
-    /// `torso`, `upper_arm` or `forearm`.
-    pub segment: Segment,
+    /// `torso`, `upper_arm`, `forearm`; with both arms `upper_arm_right`, ….
+    pub segment: BodySegment,
 }
 
 /// The last calibration of a subject, with its time.
@@ -48,10 +48,17 @@ pub struct SavedCalibration {
 pub struct SubjectProfile {
     /// The subject's name (the file's name without `.toml`).
     pub name: String,
-    /// The instrumented arm.
+    /// The instrumented arm (with both arms: `right`, and `arms` says both).
     pub side: Side,
-    /// Segment lengths L1..L4, metres (sternum→neck, neck→shoulder, upper arm, forearm).
+    /// `both` when both arms are instrumented; absent for one arm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arms: Option<Arms>,
+    /// Segment lengths L1..L4, metres (sternum→neck, neck→shoulder, upper arm, forearm): the
+    /// one arm's, or the right arm's.
     pub segments_m: [f64; 4],
+    /// With both arms, the left arm's L1..L4, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segments_left_m: Option<[f64; 4]>,
     /// Which sensor id is on which segment (empty: the configuration's map).
     #[serde(default, rename = "sensor")]
     pub sensors: Vec<AssignedSensor>,
@@ -61,12 +68,15 @@ pub struct SubjectProfile {
 }
 
 impl SubjectProfile {
-    /// A new profile named `name` for a body and sensor map.
-    pub fn new(name: &str, side: Side, segments_m: [f64; 4], map: &[(u8, Segment)]) -> Self {
+    /// A new profile named `name` for a one-arm body and sensor map (see
+    /// [`SubjectProfile::for_body`] for both arms).
+    pub fn new(name: &str, side: Side, segments_m: [f64; 4], map: &[(u8, BodySegment)]) -> Self {
         SubjectProfile {
             name: name.to_string(),
             side,
+            arms: None,
             segments_m,
+            segments_left_m: None,
             sensors: map
                 .iter()
                 .map(|&(id, segment)| AssignedSensor { id, segment })
@@ -75,8 +85,31 @@ impl SubjectProfile {
         }
     }
 
+    /// A new profile named `name` for the body of `body` (its arms and lengths) and `map`.
+    pub fn for_body(
+        name: &str,
+        body: &crate::config::BodyConfig,
+        map: &[(u8, BodySegment)],
+    ) -> Self {
+        let mut p = SubjectProfile::new(name, body.side, body.segments_m, map);
+        if body.arms() == Arms::Both {
+            p.arms = Some(Arms::Both);
+            p.side = Side::Right;
+            p.segments_left_m = Some(body.left_lengths_m());
+        }
+        p
+    }
+
+    /// Which arms the subject has instrumented.
+    pub fn arms(&self) -> Arms {
+        match self.arms {
+            Some(Arms::Both) => Arms::Both,
+            _ => Arms::one(self.side),
+        }
+    }
+
     /// The sensor map as (id, segment).
-    pub fn map(&self) -> Vec<(u8, Segment)> {
+    pub fn map(&self) -> Vec<(u8, BodySegment)> {
         self.sensors.iter().map(|s| (s.id, s.segment)).collect()
     }
 }

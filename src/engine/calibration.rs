@@ -23,7 +23,7 @@ use crate::calibration::{
     self, Calibration, GuidedCalibration, GuidedKind, GuidedOutcome, Phase, Pose,
 };
 use crate::config::Config;
-use crate::kinematics::Segment;
+use crate::kinematics::{Arms, BodySegment, Segment, Side};
 use crate::pipeline::{CalibrationRequest, Pipeline};
 use crate::recording::session::{CalibrationOrigin, PoseTime};
 
@@ -32,7 +32,27 @@ use crate::recording::session::{CalibrationOrigin, PoseTime};
 const ARM_PAIR_MAX_SKEW_S: f64 = 0.05;
 
 /// A sensor map: (sensor id, segment), sorted.
-pub type SensorMap = Vec<(u8, Segment)>;
+pub type SensorMap = Vec<(u8, BodySegment)>;
+
+/// The motion checks of one arm since the calibration in force.
+#[derive(Debug)]
+struct ArmChecks {
+    side: Side,
+    /// Whether its boards move as upper arm and forearm.
+    swap: SwapCheck,
+    /// Whether it rises in front of the body (the side is right).
+    side_check: SideCheck,
+}
+
+impl ArmChecks {
+    fn new(side: Side) -> ArmChecks {
+        ArmChecks {
+            side,
+            swap: SwapCheck::new(SwapCheckSettings::DEFAULT),
+            side_check: SideCheck::new(SideCheckSettings::DEFAULT),
+        }
+    }
+}
 
 /// The calibration in force changed.
 #[derive(Clone, Debug, PartialEq)]
@@ -76,10 +96,10 @@ pub struct Calibrations {
     /// The phase at the last tick, and the poses captured in the running sequence.
     last_phase: Phase,
     captured: Vec<(Pose, f64)>,
-    /// Whether the arm boards move as upper arm and forearm, since the calibration in force.
-    swap_check: SwapCheck,
-    /// Whether the arm rises in front of the body (the side is right), since then.
-    side_check: SideCheck,
+    /// The body's arms.
+    arms: Arms,
+    /// Each arm's motion checks, since the calibration in force.
+    checks: Vec<ArmChecks>,
     /// When the motion check found a set-up mistake in the calibration in force, s.
     setup_fault_at_s: Option<f64>,
 }
@@ -93,21 +113,27 @@ impl Calibrations {
             ..calibration::GuidedSettings::DEFAULT
         };
         Calibrations {
-            guided: GuidedCalibration::new(cfg.body.side, cfg.calibration_settings(), timing),
+            guided: GuidedCalibration::new(cfg.body.arms(), cfg.calibration_settings(), timing),
             made: Vec::new(),
             finished_at_s: None,
             countdown_s: cfg.calibration.countdown_s,
             window_s: cfg.calibration.window_s,
             last_phase: Phase::Idle,
             captured: Vec::new(),
-            swap_check: SwapCheck::new(SwapCheckSettings::DEFAULT),
-            side_check: SideCheck::new(SideCheckSettings::DEFAULT),
+            arms: cfg.body.arms(),
+            checks: cfg
+                .body
+                .arms()
+                .sides()
+                .iter()
+                .map(|&s| ArmChecks::new(s))
+                .collect(),
             setup_fault_at_s: None,
         }
     }
 
     /// Feed one sensor's orientation (every one may be pushed; only capture windows keep it).
-    pub fn push(&mut self, t_s: f64, segment: Segment, q: DQuat) {
+    pub fn push(&mut self, t_s: f64, segment: BodySegment, q: DQuat) {
         self.guided.push(t_s, segment, q);
     }
 
@@ -262,19 +288,35 @@ impl Calibrations {
 
     /// A new calibration is in force: the set-up checks start over for it.
     fn changed(&mut self) {
-        self.swap_check = SwapCheck::new(SwapCheckSettings::DEFAULT);
-        self.side_check = SideCheck::new(SideCheckSettings::DEFAULT);
+        for c in &mut self.checks {
+            *c = ArmChecks::new(c.side);
+        }
         self.setup_fault_at_s = None;
     }
 
-    /// Feed the arm boards' calibrated orientations (from `p`) at `t_s` to the motion check; a
-    /// mistake it finds becomes a warning of the calibration in force.
-    pub fn check_arm_motion(&mut self, t_s: f64, p: &Pipeline) {
-        let decided = self.swap_check.verdict().is_some() && self.side_check.verdict().is_some();
-        let Some(cal) = self.guided.current().filter(|_| !decided) else {
+    /// Feed the calibrated orientations of the boards of the arm `segment` belongs to (from
+    /// `p`) at `t_s` to its motion checks; a mistake they find becomes a warning of that arm's
+    /// calibration in force.
+    pub fn check_arm_motion(&mut self, t_s: f64, segment: BodySegment, p: &Pipeline) {
+        let arms = self.arms;
+        let Some(i) = self.checks.iter().position(|c| segment.belongs_to(c.side)) else {
             return;
         };
-        let arm = |seg: Segment| Some((p.raw_orientation(seg)?, p.orientation_time_s(seg)?));
+        let c = &mut self.checks[i];
+        let side = c.side;
+        let decided = c.swap.verdict().is_some() && c.side_check.verdict().is_some();
+        let Some(cal) = self
+            .guided
+            .current()
+            .and_then(|b| b.arm(side))
+            .filter(|_| !decided)
+        else {
+            return;
+        };
+        let arm = |seg: Segment| {
+            let seg = BodySegment::of(seg, side, arms);
+            Some((p.raw_orientation(seg)?, p.orientation_time_s(seg)?))
+        };
         let (Some((ua, t_ua)), Some((fa, t_fa))) = (arm(Segment::UpperArm), arm(Segment::Forearm))
         else {
             return;
@@ -284,14 +326,13 @@ impl Calibrations {
         }
         let ua = cal.apply_one(Segment::UpperArm, ua);
         let fa = cal.apply_one(Segment::Forearm, fa);
-        let side = cal.side;
         let mut fault = None;
-        if self.swap_check.push(t_s, ua, fa) == Some(SwapVerdict::Swapped) {
+        if c.swap.push(t_s, ua, fa) == Some(SwapVerdict::Swapped) {
             fault = Some(SetupFault::ArmSensorsSwapped);
         }
-        let side_open = self.side_check.verdict().is_none();
-        if let Some(a) = p.output().filter(|_| side_open).map(|o| o.angles) {
-            let verdict = self
+        let side_open = c.side_check.verdict().is_none();
+        if let Some(a) = p.arm_output(side).filter(|_| side_open).map(|o| o.angles) {
+            let verdict = c
                 .side_check
                 .push(t_s, a.shoulder_plane_deg, a.shoulder_elevation_deg);
             if verdict == Some(SideVerdict::Mirrored) {
@@ -299,8 +340,11 @@ impl Calibrations {
             }
         }
         if let Some(f) = fault {
-            if let Some(q) = self.guided.current_quality_mut() {
-                q.suspect(f);
+            if let Some(body) = self.guided.current_mut() {
+                if let Some(arm) = body.arm_mut(side) {
+                    arm.quality.suspect(f);
+                }
+                body.settle_side_faults();
             }
             self.setup_fault_at_s = Some(t_s);
         }
@@ -335,14 +379,20 @@ impl Calibrations {
         self.countdown_s
     }
 
-    /// The motion check's verdict on the arm boards since the calibration in force.
+    /// The motion check's verdict on the first arm's boards since the calibration in force.
     pub fn swap_verdict(&self) -> Option<SwapVerdict> {
-        self.swap_check.verdict()
+        self.checks[0].swap.verdict()
     }
 
-    /// The side check's verdict since the calibration in force.
+    /// The side check's verdict on the first arm since the calibration in force.
     pub fn side_verdict(&self) -> Option<SideVerdict> {
-        self.side_check.verdict()
+        self.checks[0].side_check.verdict()
+    }
+
+    /// The motion checks' verdicts on the arm on `side`: (boards swapped?, side?).
+    pub fn arm_verdicts(&self, side: Side) -> Option<(Option<SwapVerdict>, Option<SideVerdict>)> {
+        let c = self.checks.iter().find(|c| c.side == side)?;
+        Some((c.swap.verdict(), c.side_check.verdict()))
     }
 
     /// When the motion check found a set-up mistake in the calibration in force, s.

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use super::{MAX_HOLD_S, Sampling, recorder};
 use crate::acquisition::Command;
 use crate::fusion::magcal::MagCalibration;
-use crate::kinematics::Segment;
+use crate::kinematics::BodySegment;
 
 /// What an update step asks of the front-end.
 #[derive(Debug, Default)]
@@ -88,7 +88,7 @@ pub struct AbsentSensor {
     /// Its id in the config's `[[sensor]]` map.
     pub id: u8,
     /// The segment it is mapped to.
-    pub segment: Segment,
+    pub segment: BodySegment,
     /// Time since the source connected, s.
     pub for_s: f64,
     /// Whether the device's HELLO lists it (`None`: no HELLO).
@@ -100,9 +100,7 @@ impl std::fmt::Display for AbsentSensor {
         write!(
             f,
             "{} (sensor {}) has sent nothing in {:.0} s since connecting",
-            self.segment.name(),
-            self.id,
-            self.for_s
+            self.segment, self.id, self.for_s
         )?;
         match self.listed {
             Some(false) => f.write_str(": the device's HELLO does not list it"),

@@ -129,6 +129,7 @@ pub fn session_config(
                 .to_string(),
         );
         let mut c = Config::default();
+        c.set_arms(meta.arms());
         c.sensors = sensors_of(meta, &c);
         c
     } else {
@@ -144,8 +145,10 @@ pub fn session_config(
         c
     };
     cfg.body.side = meta.side;
+    cfg.body.arms = meta.arms;
     cfg.calibration.heading = meta.heading;
     cfg.body.segments_m = meta.segment_lengths_m;
+    cfg.body.segments_left_m = meta.segment_lengths_left_m;
     opts.overrides().apply(&mut cfg);
     Ok((cfg, notes))
 }
@@ -203,10 +206,17 @@ fn agree(meta: &SessionMeta, c: &Config, opts: &ExportOptions) -> Result<(), Rec
         let (own, snap) = (show(meta.segment_lengths_m), show(c.body.segments_m));
         return Err(differ("segment_lengths_m", own, snap, "--segments"));
     }
-    let snap: std::collections::BTreeMap<u8, crate::kinematics::Segment> =
-        c.sensors.iter().map(|s| (s.id, s.segment)).collect();
+    if opts.side.is_none() && meta.arms() != c.body.arms() {
+        let (own, snap) = (meta.arms().to_string(), c.body.arms().to_string());
+        return Err(differ("arms", own, snap, "--arms"));
+    }
+    let snap: std::collections::BTreeMap<u8, crate::kinematics::BodySegment> = c
+        .sensor_map()
+        .into_iter()
+        .map(|(id, s, _)| (id, s))
+        .collect();
     if meta.sensors != snap {
-        let show = |m: &std::collections::BTreeMap<u8, crate::kinematics::Segment>| {
+        let show = |m: &std::collections::BTreeMap<u8, crate::kinematics::BodySegment>| {
             m.iter()
                 .map(|(id, s)| format!("{id} {s}"))
                 .collect::<Vec<_>>()
@@ -253,6 +263,7 @@ pub fn export_session(
     let mut out = String::new();
     if format == Format::Osim {
         let (cfg, notes) = session_config(&session.meta, opts)?;
+        one_arm(&cfg, format)?;
         crate::recording::osim::write_osim(&mut out, &cfg.body_model());
         return Ok((out, notes));
     }
@@ -267,6 +278,9 @@ pub fn export_session(
     }
     let model = cfg.body_model();
     let rate = run.rate_hz.unwrap_or(FALLBACK_RATE_HZ);
+    if format != Format::Csv {
+        one_arm(&cfg, format)?;
+    }
     if format == Format::Sto {
         let rows = sto_rows(&run, &cfg, opts)?;
         write_sto(&mut out, rate, model.side, &rows);
@@ -276,10 +290,20 @@ pub fn export_session(
     let calibrated: Vec<&OutputFrame> = run
         .frames
         .iter()
-        .filter(|f| f.output.is_some() && f.t_s >= from)
+        .filter(|f| f.calibrated() && f.t_s >= from)
         .collect();
     write_frames(&mut out, format, &calibrated, &model, rate)?;
     Ok((out, run.notes))
+}
+
+/// Refuse `format` for a body with both arms until its writer carries both.
+fn one_arm(cfg: &Config, format: Format) -> Result<(), RecordingError> {
+    if cfg.body.arms() == crate::kinematics::Arms::Both {
+        return Err(RecordingError::Unsupported(format!(
+            "{format:?} export of both arms is not written yet: export --format csv carries              both, or export one arm with --side right / --side left"
+        )));
+    }
+    Ok(())
 }
 
 /// Write the joint-angle formats (CSV, BVH at `rate`, MOT) of calibrated frames.
@@ -290,7 +314,9 @@ fn write_frames(
     model: &crate::kinematics::BodyModel,
     rate: f64,
 ) -> Result<(), RecordingError> {
-    let outputs = frames.iter().filter_map(|f| Some((f.t_s, f.output?)));
+    let outputs = frames
+        .iter()
+        .filter_map(|f| Some((f.t_s, f.primary().output?)));
     match format {
         Format::Bvh => {
             let body = BvhBody {
@@ -349,17 +375,22 @@ fn sto_rows(
         return opensense_rows(&frames, &|_| [0.0; 3], from);
     };
     let from = from.ok_or_else(|| RecordingError::Unsupported(STO_NEEDS_TPOSE.into()))?;
-    let headings = |t: f64| timeline.at(t).map_or([0.0; 3], |c| c.heading_rad);
+    let headings = |t: f64| timeline.at(t).map_or([0.0; 3], |c| c.primary().heading_rad);
     opensense_rows(&frames, &headings, from)
 }
 
 /// The CSV of `armcap process`: its header, one row per calibrated frame.
 pub fn write_csv(out: &mut impl std::io::Write, frames: &[&OutputFrame]) -> std::io::Result<()> {
-    use crate::recording::csv::{OUTPUT_HEADER, write_row};
-    writeln!(out, "{OUTPUT_HEADER}")?;
+    use crate::recording::csv::{header, write_body_row};
+    let sides: Vec<Side> = frames
+        .first()
+        .map(|f| f.arms.iter().map(|a| a.side).collect())
+        .unwrap_or_default();
+    writeln!(out, "{}", header(&sides))?;
     for f in frames {
-        if let Some(o) = &f.output {
-            write_row(out, f.t_s, &o.angles, &o.positions)?;
+        let arms: Option<Vec<_>> = f.arms.iter().map(|a| a.output).collect();
+        if let Some(arms) = arms {
+            write_body_row(out, f.t_s, &arms)?;
         }
     }
     Ok(())
@@ -371,7 +402,7 @@ fn sign_continuous(frames: &[OutputFrame]) -> Vec<(f64, [[f64; 4]; 3])> {
     frames
         .iter()
         .map(|f| {
-            let mut q = f.raw.map(quat_to_wxyz);
+            let mut q = f.primary().raw.map(quat_to_wxyz);
             if let Some(p) = prev {
                 for (qi, pi) in q.iter_mut().zip(p) {
                     let dot: f64 = qi.iter().zip(pi).map(|(a, b)| a * b).sum();

@@ -183,7 +183,7 @@ fn csv_rows(
         .meta
         .sensors
         .iter()
-        .map(|(id, seg)| (seg.name().to_string(), *id))
+        .map(|(id, seg)| (seg.to_string(), *id))
         .collect();
     let (rows, skipped) = session.samples_with_report()?;
     if let Some((line, why)) = &skipped.first {

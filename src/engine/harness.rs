@@ -226,6 +226,15 @@ impl SimHarness {
         self.sim.truth_at(self.now_s).angles.values()
     }
 
+    /// The simulator's true angles of every simulated arm now, with its side.
+    pub fn truths(&self) -> Vec<(crate::kinematics::Side, [f64; 5])> {
+        self.sim
+            .truths_at(self.now_s)
+            .into_iter()
+            .map(|(side, a)| (side, a.values()))
+            .collect()
+    }
+
     /// A message the device sent, as if it arrived now (tests of device chatter).
     pub fn device_message(&mut self, m: Message) {
         let fx = self

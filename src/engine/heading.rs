@@ -1,19 +1,22 @@
 //! The offline (non-causal) elbow heading correction of a whole run: what `export` and
 //! `process` apply by default, where the live monitor could only use the past.
 //!
-//! Owns re-deriving each calibrated frame's forearm from the forward–backward smoothed heading
-//! offset ([`crate::heading::ElbowHeadingTrack`], mode `Smoothed`). With `--causal` the frames
-//! are left as the engine made them — exactly what the live monitor showed. Must not touch I/O.
+//! Owns re-deriving each calibrated frame's forearms from the forward–backward smoothed heading
+//! offset of each elbow ([`crate::heading::ElbowHeadingTrack`], mode `Smoothed`, one track per
+//! arm). With `--causal` the frames are left as the engine made them — exactly what the live
+//! monitor showed. Must not touch I/O.
 
 use super::OutputFrame;
-use crate::calibration::Calibration;
-use crate::calibration::Timeline;
+use crate::calibration::{ArmCalibration, Timeline};
 use crate::heading::{ElbowHeadingTrack, ElbowInput, OfflineMode, Settings, segment_rate};
-use crate::kinematics::ArmState;
-use crate::kinematics::{BodyModel, forward, joint_angles, wrap_pi};
+use crate::kinematics::{ArmState, Body, BodyModel, forward, joint_angles, wrap_pi};
 
 /// How a new calibration relates to the previous one for the elbow filter.
-fn continue_track(track: &mut ElbowHeadingTrack, prev: Option<&Calibration>, next: &Calibration) {
+fn continue_track(
+    track: &mut ElbowHeadingTrack,
+    prev: Option<&ArmCalibration>,
+    next: &ArmCalibration,
+) {
     match prev {
         Some(p) if p.mounting == next.mounting => {
             let d = |i: usize| next.heading_rad[i] - p.heading_rad[i];
@@ -24,13 +27,23 @@ fn continue_track(track: &mut ElbowHeadingTrack, prev: Option<&Calibration>, nex
     }
 }
 
-/// Replace every calibrated frame's arm by the smoothed elbow heading correction's.
-pub fn smooth_elbow(frames: &mut [OutputFrame], timeline: &Timeline, model: &BodyModel) {
+/// Replace every calibrated frame's arms by the smoothed elbow heading corrections'.
+pub fn smooth_elbow(frames: &mut [OutputFrame], timeline: &Timeline, body: &Body) {
+    for (k, model) in body.arms.iter().enumerate() {
+        smooth_arm(frames, timeline, k, model);
+    }
+}
+
+/// [`smooth_elbow`] of the `k`-th arm of every frame.
+fn smooth_arm(frames: &mut [OutputFrame], timeline: &Timeline, k: usize, model: &BodyModel) {
     let mut track = ElbowHeadingTrack::new(Settings::DEFAULT);
-    let mut used: Vec<(usize, Calibration)> = Vec::new();
-    let mut prev: Option<Calibration> = None;
-    for (i, f) in frames.iter().enumerate() {
-        let (Some(cal), Some(_)) = (timeline.at(f.t_s), f.output) else {
+    let mut used: Vec<(usize, ArmCalibration)> = Vec::new();
+    let mut prev: Option<ArmCalibration> = None;
+    for (i, frame) in frames.iter().enumerate() {
+        let Some(f) = frame.arms.get(k).filter(|a| a.output.is_some()) else {
+            continue;
+        };
+        let Some(cal) = timeline.at(frame.t_s).and_then(|c| c.arm(model.side)) else {
             continue;
         };
         if prev.as_ref() != Some(cal) {
@@ -50,15 +63,16 @@ pub fn smooth_elbow(frames: &mut [OutputFrame], timeline: &Timeline, model: &Bod
             forearm: g.forearm,
             rates_segment_radps: rates,
         };
-        track.push(f.t_s, input);
+        track.push(frame.t_s, input);
         used.push((i, cal.clone()));
     }
     let corrections = track.corrections(OfflineMode::Smoothed);
     for ((i, cal), c) in used.into_iter().zip(corrections) {
-        let f = &mut frames[i];
+        let f = &mut frames[i].arms[k];
         let mut g = cal.apply(&f.raw);
         g.forearm = c.rotation() * g.forearm;
         f.output = Some(ArmState {
+            side: model.side,
             segments: g,
             positions: forward(model, &g),
             angles: joint_angles(model, &g),

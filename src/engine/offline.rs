@@ -17,7 +17,7 @@ use crate::calibration::Pose;
 pub use crate::calibration::Timeline;
 use crate::config::Config;
 use crate::fusion::{self, FilterSeed, Mode};
-use crate::kinematics::{Segment, quat_to_wxyz};
+use crate::kinematics::{BodySegment, quat_to_wxyz};
 use crate::protocol::Sample;
 use crate::recording::RecordingError;
 use crate::recording::offline as legacy;
@@ -270,10 +270,10 @@ impl Drive<'_> {
     }
 }
 
-fn orientation_row(t_s: f64, seg: Segment, q: DQuat) -> SampleRow {
+fn orientation_row(t_s: f64, seg: BodySegment, q: DQuat) -> SampleRow {
     SampleRow {
         t_s,
-        sensor: seg.name().into(),
+        sensor: seg.to_string(),
         sample: Sample {
             quat_wxyz: Some(quat_to_wxyz(q)),
             ..Sample::default()
@@ -351,7 +351,7 @@ pub fn run(
     let elbow =
         cfg.calibration.heading_correction_mode() == crate::heading::HeadingCorrection::Elbow;
     if let (true, false, Some(t)) = (elbow, opts.causal, &timeline) {
-        super::heading::smooth_elbow(&mut frames, t, &cfg.body_model());
+        super::heading::smooth_elbow(&mut frames, t, &cfg.body());
         notes
             .push("elbow heading correction: forward–backward smoothed (--causal: as live)".into());
     }
@@ -462,11 +462,11 @@ fn choose_timeline(
     notes: &mut Vec<String>,
 ) -> Result<Option<Timeline>, RecordingError> {
     let settings = drive.cfg.calibration_settings();
-    let side = drive.cfg.body.side;
+    let arms = drive.cfg.body.arms();
     if !opts.calibrate.is_empty() {
         let times: Vec<f64> = opts.calibrate.iter().map(|(_, t)| *t).collect();
         let rows = drive.orientations_near(&times, settings.window_half_s);
-        let t = legacy::from_flags(&rows, &opts.calibrate, side, &settings)?;
+        let t = legacy::from_flags(&rows, &opts.calibrate, arms, &settings)?;
         return Ok(Some(t));
     }
     if let Some(t) = &plan.timeline {
@@ -491,7 +491,7 @@ fn choose_timeline(
         .map(|e| e.t)
         .collect();
     let rows = drive.orientations_near(&times, settings.window_half_s);
-    legacy::from_events(&rows, events, side, &settings)
+    legacy::from_events(&rows, events, arms, &settings)
 }
 
 /// Replace host-fused sensors' samples by the non-causal estimator's orientations (then used as

@@ -105,9 +105,18 @@ pub fn session_meta(engine: &Engine) -> SessionMeta {
     let (cfg, source) = (&engine.cfg, engine.opts.source_label.as_str());
     let protocol = locked_protocol(cfg, engine.link());
     let mut meta = SessionMeta::new(source, protocol, 0.0);
-    meta.sensors = cfg.sensors.iter().map(|s| (s.id, s.segment)).collect();
+    meta.sensors = cfg
+        .sensor_map()
+        .into_iter()
+        .map(|(id, s, _)| (id, s))
+        .collect();
     meta.segment_lengths_m = cfg.body.segments_m;
     meta.side = cfg.body.side;
+    if cfg.body.arms() == crate::kinematics::Arms::Both {
+        meta.arms = Some(crate::kinematics::Arms::Both);
+        meta.side = crate::kinematics::Side::Right;
+        meta.segment_lengths_left_m = Some(cfg.body.left_lengths_m());
+    }
     meta.heading = cfg.calibration.heading;
     meta.device = engine.device().cloned();
     meta.config_toml = toml::to_string(cfg).unwrap_or_default();

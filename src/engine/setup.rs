@@ -10,7 +10,7 @@
 use super::{Effects, Engine};
 use crate::calibration::Cue;
 use crate::config::subjects::{AssignedSensor, SavedCalibration, SubjectProfile};
-use crate::kinematics::Segment;
+use crate::kinematics::BodySegment;
 use crate::recording::session::{CalibrationOrigin, rfc3339_utc};
 use crate::setup::{
     AngularRates, Assignment, AssignmentPhase, AssignmentSettings, Identified, Identify,
@@ -59,18 +59,17 @@ pub(super) struct SetupState {
     subject: Option<Subject>,
 }
 
-impl Default for SetupState {
-    fn default() -> Self {
+impl SetupState {
+    /// Nothing running, for a body with `arms`.
+    pub(super) fn new(arms: crate::kinematics::Arms) -> Self {
         SetupState {
             rates: AngularRates::new(),
             identify: None,
-            assignment: Assignment::new(AssignmentSettings::DEFAULT),
+            assignment: Assignment::new(AssignmentSettings::DEFAULT, arms),
             subject: None,
         }
     }
-}
 
-impl SetupState {
     /// Take one sample's rate.
     pub(super) fn on_sample(&mut self, t_s: f64, sample: &crate::protocol::Sample) {
         self.rates.push(t_s, sample);
@@ -168,16 +167,20 @@ impl Engine {
             .calibration
             .as_ref()
             .ok_or("no calibration saved yet (press c)")?;
-        let side = self.pipeline.model().side;
-        if saved.calibration.side != side {
+        let arms = self.pipeline.body().kind();
+        let saved_arms = saved.calibration.kind();
+        if saved_arms != arms {
+            let name = |a: crate::kinematics::Arms| match a {
+                crate::kinematics::Arms::Both => "both arms".to_string(),
+                a => format!("the {a} arm"),
+            };
             return Err(format!(
-                "the saved calibration is for the {} arm, the session for the {}: calibrate \
-                 again (c)",
-                saved.calibration.side.name(),
-                side.name()
+                "the saved calibration is for {}, the session for {}: calibrate again (c)",
+                name(saved_arms),
+                name(arms)
             ));
         }
-        let mut map: Vec<(u8, Segment)> = self.pipeline.sensors().collect();
+        let mut map: Vec<(u8, BodySegment)> = self.pipeline.sensors().collect();
         let mut saved_map = profile.map();
         map.sort_unstable();
         saved_map.sort_unstable();
@@ -291,7 +294,7 @@ impl Engine {
     }
 
     /// Rewrite the configuration's sensor entries for `map`, each segment keeping its fusion.
-    fn apply_map_to_config(&mut self, map: &[(u8, Segment)]) {
+    fn apply_map_to_config(&mut self, map: &[(u8, BodySegment)]) {
         let old = std::mem::take(&mut self.cfg.sensors);
         self.cfg.sensors = map
             .iter()
@@ -376,7 +379,7 @@ fn saved_calibration(
     SavedCalibration {
         made_utc: rfc3339_utc(made_unix_s),
         made_unix_s,
-        quality: calibration.quality.summary(),
+        quality: calibration.summary(),
         calibration,
     }
 }

@@ -8,26 +8,52 @@
 
 use glam::DQuat;
 
-use crate::kinematics::ArmState;
+use crate::kinematics::{ArmState, Side};
 use crate::recording::osc::{OscFrame, OscHealth, OscSender};
 
 /// OSC health messages are sent at this period, s.
 pub const OSC_HEALTH_PERIOD_S: f64 = 1.0;
 
 /// The engine's output at one instant.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct OutputFrame {
     /// Session time of the instant, s (the recording's clock).
     pub t_s: f64,
-    /// Uncalibrated orientation of each segment's sensor (sensor → its earth frame),
-    /// [`crate::kinematics::Segment::ALL`] order.
-    pub raw: [DQuat; 3],
-    /// The calibrated arm; `None` before a calibration.
-    pub output: Option<ArmState>,
+    /// Every tracked arm, in body order (right first); never empty.
+    pub arms: Vec<ArmFrame>,
     /// Some sensor's latest sample was flagged SETTLING by the device (its filter not settled).
     pub settling: bool,
-    /// Each segment's sensor's latest gyro reading, rad/s, sensor frame (when it sends one).
+}
+
+/// One arm's part of an [`OutputFrame`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmFrame {
+    /// Which arm.
+    pub side: Side,
+    /// Uncalibrated orientation of each of its segments' sensors (sensor → its earth frame),
+    /// [`crate::kinematics::Segment::ALL`] order (the torso's is the body's one torso sensor).
+    pub raw: [DQuat; 3],
+    /// Each of those sensors' latest gyro reading, rad/s, sensor frame (when it sends one).
     pub gyro_radps: [Option<[f64; 3]>; 3],
+    /// The calibrated arm; `None` before a calibration.
+    pub output: Option<ArmState>,
+}
+
+impl OutputFrame {
+    /// The first arm (the only one of a one-arm body).
+    pub fn primary(&self) -> &ArmFrame {
+        &self.arms[0]
+    }
+
+    /// The arm on `side`.
+    pub fn arm(&self, side: Side) -> Option<&ArmFrame> {
+        self.arms.iter().find(|a| a.side == side)
+    }
+
+    /// True when every arm is calibrated.
+    pub fn calibrated(&self) -> bool {
+        self.arms.iter().all(|a| a.output.is_some())
+    }
 }
 
 /// An output of the engine (OSC, LSL, a collector for export).
@@ -72,13 +98,11 @@ impl OscSink {
 
 impl Sink for OscSink {
     fn frame(&mut self, f: &OutputFrame, _now_s: f64) {
-        if let Some(out) = &f.output {
-            self.sender.send_frame(&OscFrame::new(
-                f.t_s,
-                &out.segments,
-                &out.positions,
-                &out.angles,
-            ));
+        let both = f.arms.len() > 1;
+        for out in f.arms.iter().filter_map(|a| a.output.as_ref()) {
+            let mut frame = OscFrame::new(f.t_s, &out.segments, &out.positions, &out.angles);
+            frame.side = both.then_some(out.side);
+            self.sender.send_frame(&frame);
         }
     }
 
@@ -96,7 +120,7 @@ impl Sink for OscSink {
                 continue;
             };
             self.sender.send_health(&OscHealth {
-                segment: segment.name().to_string(),
+                segment: segment.to_string(),
                 rate_hz: h.rate_hz,
                 age_ms: h.age_ms.unwrap_or(f64::INFINITY),
                 lost: h.lost,
@@ -123,6 +147,7 @@ pub enum LslStamp {
 /// opening the outlet once the output rate is known (LSL's nominal rate).
 pub struct LslSink {
     cfg: crate::lsl::mocap::LslConfig,
+    sides: Vec<Side>,
     source_id: String,
     stamp: LslStamp,
     outlet: Option<crate::lsl::LslOutlet>,
@@ -131,8 +156,14 @@ pub struct LslSink {
 }
 
 impl LslSink {
-    /// A sink for `cfg`'s stream of `source` (a port path, `sim`, `replay DIR`).
-    pub fn new(cfg: &crate::lsl::mocap::LslConfig, source: &str, stamp: LslStamp) -> LslSink {
+    /// A sink for `cfg`'s stream of `source` (a port path, `sim`, `replay DIR`), of a body with
+    /// arms `sides`.
+    pub fn new(
+        cfg: &crate::lsl::mocap::LslConfig,
+        source: &str,
+        stamp: LslStamp,
+        sides: &[Side],
+    ) -> LslSink {
         let source_id = if cfg.source_id.is_empty() {
             crate::lsl::mocap::source_id(source)
         } else {
@@ -140,6 +171,7 @@ impl LslSink {
         };
         LslSink {
             cfg: cfg.clone(),
+            sides: sides.to_vec(),
             source_id,
             stamp,
             outlet: None,
@@ -158,7 +190,8 @@ impl Sink for LslSink {
         if self.outlet.is_some() || self.failed.is_some() {
             return;
         }
-        let info = crate::lsl::mocap::stream_info(&self.cfg.name, &self.source_id, rate_hz);
+        let info =
+            crate::lsl::mocap::stream_info(&self.cfg.name, &self.source_id, rate_hz, &self.sides);
         let settings = crate::lsl::OutletSettings {
             scope: self.cfg.scope,
             ..crate::lsl::OutletSettings::default()
@@ -185,7 +218,9 @@ impl Sink for LslSink {
             LslStamp::Session(clock) => clock.to_lsl(f.t_s),
             LslStamp::Playback => crate::lsl::local_clock() - (now_s - f.t_s).max(0.0),
         };
-        let _ = outlet.push(&crate::lsl::mocap::sample(f.output.as_ref()), ts);
+        let arms: Vec<Option<&crate::kinematics::ArmState>> =
+            f.arms.iter().map(|a| a.output.as_ref()).collect();
+        let _ = outlet.push(&crate::lsl::mocap::body_sample(&arms), ts);
     }
 
     fn describe(&self) -> String {

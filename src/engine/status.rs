@@ -18,7 +18,7 @@ use crate::acquisition::health::SensorState;
 use crate::calibration::{CalibrationMethod, HeadingMode, Pose};
 use crate::fusion::Mode;
 use crate::heading::HeadingCorrection;
-use crate::kinematics::{Segment, Side};
+use crate::kinematics::{Arms, BodySegment, Side};
 use crate::protocol::Protocol;
 
 /// The session at one instant; see the module docs.
@@ -42,6 +42,11 @@ pub struct Status {
     pub heading_correction: HeadingStatus,
     /// The built-in simulator's truth; `None` for other sources.
     pub sim_angles: Option<AnglesStatus>,
+    /// With both arms tracked, each arm's angles, truth, heading correction and calibration
+    /// report, keyed `right`, `left` (the top-level `angles` and `sim_angles` are then `null`
+    /// and `heading_correction` holds only the mode); absent for one arm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arms: Option<Keyed<ArmStatus>>,
     /// The running recording.
     pub recording: Option<RecordingStatus>,
     /// Sensor set-up: subject, identify, guided assignment, what is missing.
@@ -135,7 +140,7 @@ pub struct SensorStatus {
     pub id: u8,
     /// The segment it is mapped to (the key says it too); `None` when unmapped.
     #[serde(skip)]
-    pub segment: Option<Segment>,
+    pub segment: Option<BodySegment>,
     /// Samples received.
     pub samples: u64,
     /// Sample rate, Hz: the device clock's when the protocol has timestamps, else the host's
@@ -184,8 +189,8 @@ pub enum CalibrationState {
 pub struct CalibrationStatus {
     /// Where it is.
     pub state: CalibrationState,
-    /// The arm calibrated for.
-    pub side: Side,
+    /// The arms calibrated for: `right`, `left` (one arm) or `both`.
+    pub side: Arms,
     /// Heading mode in force.
     pub heading: HeadingMode,
     /// The kind of the calibration in force.
@@ -256,6 +261,33 @@ pub enum GuidedStatus {
         #[serde(serialize_with = "round1")]
         since_s: f64,
     },
+}
+
+/// One arm of a body with both arms.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ArmStatus {
+    /// Which arm (the key says it too).
+    #[serde(skip)]
+    pub side: Side,
+    /// Its joint angles, once calibrated and its sensors have reported.
+    pub angles: Option<AnglesStatus>,
+    /// The built-in simulator's truth of this arm; `None` for other sources.
+    pub sim_angles: Option<AnglesStatus>,
+    /// Its elbow heading correction and shoulder drift bound.
+    pub heading_correction: HeadingStatus,
+    /// Its part of the calibration in force.
+    pub calibration: Option<ArmCalibrationStatus>,
+}
+
+/// One arm's part of the calibration in force.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ArmCalibrationStatus {
+    /// Its quality summary.
+    pub quality: String,
+    /// Its warnings (a suspected set-up mistake first).
+    pub warnings: Vec<String>,
+    /// Its sensors' headings were never seen (a T-pose only with independent headings).
+    pub headings_unobservable: bool,
 }
 
 /// The magnetometer capture.
@@ -406,7 +438,7 @@ impl Serialize for FilterPhase {
 pub struct FilterStatus {
     /// The segment (the key says it too).
     #[serde(skip)]
-    pub segment: Segment,
+    pub segment: BodySegment,
     /// Orientation source.
     pub source: Mode,
     /// Its state.
@@ -527,7 +559,7 @@ pub struct SetupStatus {
     /// Mapped sensors that have sent nothing since the source connected.
     pub absent: Vec<AbsentStatus>,
     /// Segments no `[[sensor]]` entry maps (no joint angles until all are).
-    pub missing_segments: Vec<Segment>,
+    pub missing_segments: Vec<BodySegment>,
 }
 
 /// Identify mode's answer.
@@ -536,7 +568,7 @@ pub struct IdentifyStatus {
     /// The named sensor's id; `None` while no board is being moved.
     pub sensor: Option<u8>,
     /// The segment it is mapped to.
-    pub segment: Option<Segment>,
+    pub segment: Option<BodySegment>,
     /// Its wiring slot.
     pub slot: Option<String>,
     /// Its rate when last moving, °/s.
@@ -567,10 +599,10 @@ pub struct AssignmentStatus {
     /// Where it is.
     pub state: AssignmentState,
     /// The segment the subject is asked to move, while running.
-    pub step: Option<Segment>,
+    pub step: Option<BodySegment>,
     /// The learnt sensor id per segment, once proposed.
     #[serde(serialize_with = "proposal_map")]
-    pub proposal: Option<Vec<(Segment, u8)>>,
+    pub proposal: Option<Vec<(BodySegment, u8)>>,
     /// Why it failed, or what the subject is asked to do.
     pub message: Option<String>,
     /// The step's number (0-based) while running.
@@ -600,7 +632,7 @@ pub struct AbsentStatus {
     /// Its id.
     pub id: u8,
     /// Its segment.
-    pub segment: Segment,
+    pub segment: BodySegment,
     /// The warning sentence.
     pub sentence: String,
 }
@@ -643,15 +675,19 @@ fn method_label<S: Serializer>(m: &Option<CalibrationMethod>, s: S) -> Result<S:
     m.map(CalibrationMethod::label).serialize(s)
 }
 
-fn proposal_map<S: Serializer>(p: &Option<Vec<(Segment, u8)>>, s: S) -> Result<S::Ok, S::Error> {
+fn proposal_map<S: Serializer>(
+    p: &Option<Vec<(BodySegment, u8)>>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
     match p {
         None => s.serialize_none(),
         Some(p) => {
             let mut m = s.serialize_map(Some(p.len()))?;
-            let mut sorted = p.clone();
-            sorted.sort_by_key(|(seg, _)| seg.name());
+            let mut sorted: Vec<(String, u8)> =
+                p.iter().map(|(seg, id)| (seg.to_string(), *id)).collect();
+            sorted.sort();
             for (seg, id) in &sorted {
-                m.serialize_entry(seg.name(), id)?;
+                m.serialize_entry(seg, id)?;
             }
             m.end()
         }

@@ -4,11 +4,12 @@
 //! the CSV's columns) first, then the joint positions (metres, body frame: X anterior, Y up, Z
 //! to the subject's right; neck, shoulder, elbow, wrist × x, y, z), then the calibrated segment
 //! orientations (torso, upper arm, forearm × w, x, y, z). Every channel is NaN until a
-//! calibration exists. Must not touch sockets (that is [`super::LslOutlet`]).
+//! calibration exists. With both arms tracked the stream has the 29 channels once per arm,
+//! right first, each label prefixed with its side (`right_elbow_flexion`, `left_wrist_x`,
+//! 58 channels). Must not touch sockets (that is [`super::LslOutlet`]).
 
 use super::{ChannelInfo, Scope, StreamInfo};
-use crate::kinematics::ArmState;
-use crate::kinematics::{JointAngles, quat_to_wxyz};
+use crate::kinematics::{ArmState, JointAngles, Side, quat_to_wxyz};
 
 /// Stream type (XDF/LSL content type for motion capture).
 pub const STREAM_TYPE: &str = "MoCap";
@@ -33,8 +34,25 @@ fn channel(label: String, marker: &str, type_: &str, unit: &str) -> ChannelInfo 
     }
 }
 
-/// The 29 channel descriptions, in sample order.
-pub fn channels() -> Vec<ChannelInfo> {
+/// The channel descriptions of a body with arms `sides`, in sample order: one arm's 29, or
+/// each arm's with its side before every label.
+pub fn channels(sides: &[Side]) -> Vec<ChannelInfo> {
+    if sides.len() < 2 {
+        return arm_channels();
+    }
+    sides
+        .iter()
+        .flat_map(|side| {
+            arm_channels().into_iter().map(move |mut c| {
+                c.label = format!("{side}_{}", c.label);
+                c
+            })
+        })
+        .collect()
+}
+
+/// One arm's 29 channel descriptions, in sample order.
+fn arm_channels() -> Vec<ChannelInfo> {
     let mut out: Vec<ChannelInfo> = JointAngles::NAMES
         .iter()
         .zip(ANGLE_JOINTS)
@@ -70,13 +88,18 @@ pub fn channels() -> Vec<ChannelInfo> {
 
 /// The stream description: `name`, type `MoCap`, `nominal_srate_hz` (the sensors' rate), a
 /// `source_id` stable per device (see [`source_id`]) and the channels.
-pub fn stream_info(name: &str, source_id: &str, nominal_srate_hz: f64) -> StreamInfo {
+pub fn stream_info(
+    name: &str,
+    source_id: &str,
+    nominal_srate_hz: f64,
+    sides: &[Side],
+) -> StreamInfo {
     StreamInfo {
         name: name.into(),
         type_: STREAM_TYPE.into(),
         nominal_srate: nominal_srate_hz,
         source_id: source_id.into(),
-        channels: channels(),
+        channels: channels(sides),
         manufacturer: "armcap".into(),
     }
 }
@@ -88,7 +111,13 @@ pub fn source_id(source: &str) -> String {
     format!("armcap:{source}")
 }
 
-/// One sample's values from the pipeline's output (`None` before a calibration: all NaN).
+/// One sample of a body: each arm's [`CHANNEL_COUNT`] values in order (`None`: that arm is not
+/// calibrated, all NaN).
+pub fn body_sample(arms: &[Option<&ArmState>]) -> Vec<f32> {
+    arms.iter().flat_map(|a| sample(*a)).collect()
+}
+
+/// One arm's values from the pipeline's output (`None` before a calibration: all NaN).
 pub fn sample(output: Option<&ArmState>) -> [f32; CHANNEL_COUNT] {
     let mut v = [f32::NAN; CHANNEL_COUNT];
     let Some(o) = output else {
@@ -143,7 +172,7 @@ mod tests {
 
     #[test]
     fn layout_is_angles_positions_quaternions() {
-        let ch = channels();
+        let ch = channels(&[Side::Left]);
         assert_eq!(ch.len(), CHANNEL_COUNT);
         let labels: Vec<&str> = ch.iter().map(|c| c.label.as_str()).collect();
         assert_eq!(&labels[..5], &JointAngles::NAMES);
@@ -163,6 +192,12 @@ mod tests {
             ("PositionY", "meters")
         );
         assert_eq!(ch[20].type_, "OrientationD");
+        let both = channels(&[Side::Right, Side::Left]);
+        assert_eq!(both.len(), 2 * CHANNEL_COUNT);
+        assert_eq!(both[3].label, "right_elbow_flexion");
+        assert_eq!(both[CHANNEL_COUNT + 3].label, "left_elbow_flexion");
+        assert_eq!(both[2 * CHANNEL_COUNT - 1].label, "left_forearm_qz");
+        assert_eq!(both[CHANNEL_COUNT + 3].marker, "elbow");
     }
 
     #[test]
@@ -176,6 +211,7 @@ mod tests {
             forearm: ua * DQuat::from_rotation_y(1.0),
         };
         let out = ArmState {
+            side: Side::Right,
             segments: g,
             positions: forward(&model, &g),
             angles: joint_angles(&model, &g),
@@ -189,5 +225,9 @@ mod tests {
         assert!((wrist - out.positions.wrist).length() < 1e-6);
         assert_eq!(v[21], ua.w as f32);
         assert_eq!(v[23], ua.y as f32);
+        let both = body_sample(&[None, Some(&out)]);
+        assert_eq!(both.len(), 2 * CHANNEL_COUNT);
+        assert!(both[..CHANNEL_COUNT].iter().all(|v| v.is_nan()));
+        assert_eq!(both[CHANNEL_COUNT..], v);
     }
 }

@@ -1,5 +1,5 @@
-//! The pipeline's heading correction: feeds the elbow filter from each arm sample, keeps it
-//! consistent with the calibration in force, and applies it before kinematics.
+//! The pipeline's heading correction of one arm: feeds its elbow filter from each arm sample,
+//! keeps it consistent with the arm's calibration in force, and applies it before kinematics.
 //!
 //! Owns the bookkeeping between [`crate::heading`] and the calibration: which calibration the
 //! filter's state refers to, and whether a change of calibration is a new solve (reset) or only
@@ -8,7 +8,7 @@
 use glam::DQuat;
 use serde::Serialize;
 
-use crate::calibration::{Calibration, HeadingMode};
+use crate::calibration::{ArmCalibration, HeadingMode};
 use crate::heading::{
     ElbowHeading, ElbowHeadingStatus, ElbowInput, HeadingCorrection, Settings, ShoulderDrift,
     ShoulderDriftSettings, ShoulderDriftStatus, segment_rate,
@@ -75,7 +75,7 @@ impl HeadingState {
 
     /// The calibration in force may have changed (after a solve, a heading reset, an undo or an
     /// adopted calibration): a new solve resets the filter, new headings only rebase it.
-    pub fn sync(&mut self, calibration: Option<&Calibration>, now_s: f64) {
+    pub fn sync(&mut self, calibration: Option<&ArmCalibration>, now_s: f64) {
         let new = calibration.map(|c| Basis {
             mounting: c.mounting,
             heading_rad: c.heading_rad,
@@ -119,7 +119,7 @@ impl HeadingState {
 
     /// Feed the filter at `t_s` with the raw upper-arm and forearm orientations, once both
     /// sensors have a new sample (whatever the mode, once calibrated).
-    pub fn update(&mut self, t_s: f64, calibration: &Calibration, raw: [DQuat; 2]) {
+    pub fn update(&mut self, t_s: f64, calibration: &ArmCalibration, raw: [DQuat; 2]) {
         if self.basis.is_none() || self.fresh != [true; 2] {
             return;
         }

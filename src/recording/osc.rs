@@ -10,10 +10,16 @@
 //! - `/armcap/joint/<neck|shoulder|elbow|wrist>` `fff`: x, y, z position.
 //! - `/armcap/segment/<torso|upper_arm|forearm>` `ffff`: calibrated orientation w, x, y, z.
 //! - `/armcap/sensor/<segment>/health` `ffii`: rate_hz, age_ms, lost samples, invalid samples.
+//!
+//! With both arms tracked, each arm's frame goes under its side: `/armcap/right/angles`,
+//! `/armcap/left/joint/elbow`, `/armcap/left/segment/forearm`, … (the torso under each), and the
+//! health of the arm sensors is `/armcap/sensor/upper_arm_left/health`.
 
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 
-use crate::kinematics::{JointAngles, JointPositions, Segment, SegmentOrientations, quat_to_wxyz};
+use crate::kinematics::{
+    JointAngles, JointPositions, Segment, SegmentOrientations, Side, quat_to_wxyz,
+};
 
 /// Where `--osc` sends by default: loopback, the port many OSC tools listen on.
 pub const DEFAULT_TARGET: &str = "127.0.0.1:9000";
@@ -65,6 +71,8 @@ pub fn encode_message(address: &str, args: &[OscArg], out: &mut Vec<u8>) {
 pub struct OscFrame {
     /// Time, seconds.
     pub t_s: f64,
+    /// The arm, when both arms are tracked (its addresses start `/armcap/<side>/`).
+    pub side: Option<Side>,
     /// shoulder_plane, shoulder_elevation, shoulder_rotation, elbow_flexion, forearm_rotation, °.
     pub angles_deg: [f64; 5],
     /// neck, shoulder, elbow, wrist positions, metres.
@@ -84,6 +92,7 @@ impl OscFrame {
         let p = positions;
         OscFrame {
             t_s,
+            side: None,
             angles_deg: angles.values(),
             joints_m: [p.neck, p.shoulder, p.elbow, p.wrist].map(|v| v.to_array()),
             segments_wxyz: segments.as_array().map(quat_to_wxyz),
@@ -117,14 +126,18 @@ fn count(n: u64) -> OscArg {
 /// The messages of one frame, in a fixed order.
 pub fn frame_messages(f: &OscFrame) -> Vec<(String, Vec<OscArg>)> {
     let mut msgs = Vec::with_capacity(1 + JOINTS.len() + Segment::ALL.len());
+    let root = match f.side {
+        Some(side) => format!("/armcap/{side}"),
+        None => "/armcap".to_string(),
+    };
     let mut angles = vec![f.t_s];
     angles.extend_from_slice(&f.angles_deg);
-    msgs.push(("/armcap/angles".to_string(), floats(&angles)));
+    msgs.push((format!("{root}/angles"), floats(&angles)));
     for (name, p) in JOINTS.iter().zip(&f.joints_m) {
-        msgs.push((format!("/armcap/joint/{name}"), floats(p)));
+        msgs.push((format!("{root}/joint/{name}"), floats(p)));
     }
     for (name, q) in Segment::ALL.iter().map(|s| s.name()).zip(&f.segments_wxyz) {
-        msgs.push((format!("/armcap/segment/{name}"), floats(q)));
+        msgs.push((format!("{root}/segment/{name}"), floats(q)));
     }
     msgs
 }

@@ -1,5 +1,6 @@
-//! Guided sensor assignment: "move the upper arm… now the forearm… now lean the torso". Each
-//! step cues the subject (a [`Cue`] the simulated subject obeys), waits
+//! Guided sensor assignment: "move the upper arm… now the forearm… now lean the torso" (with
+//! both arms: the right arm's two steps, the left arm's, then the torso). Each step cues the
+//! subject (a [`Cue`] the simulated subject obeys), waits
 //! [`AssignmentSettings::get_ready_s`], then adds up how far every streaming sensor turned over
 //! [`AssignmentSettings::measure_s`]. The proposal follows from which boards moved:
 //!
@@ -16,10 +17,21 @@
 use std::collections::BTreeMap;
 
 use crate::calibration::Cue;
-use crate::kinematics::Segment;
+use crate::kinematics::{Arms, BodySegment, Segment, Side};
 
-/// The segments in the order the subject is asked to move them.
-pub const ORDER: [Segment; 3] = [Segment::UpperArm, Segment::Forearm, Segment::Torso];
+/// The segments of a body with `arms` in the order the subject is asked to move them: each
+/// arm's upper arm then forearm (right first), then the torso.
+pub fn order(arms: Arms) -> Vec<BodySegment> {
+    let mut v: Vec<BodySegment> = arms
+        .sides()
+        .iter()
+        .flat_map(|&side| {
+            [Segment::UpperArm, Segment::Forearm].map(|s| BodySegment::of(s, side, arms))
+        })
+        .collect();
+    v.push(BodySegment::TORSO);
+    v
+}
 
 /// Timing and decision thresholds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,23 +65,24 @@ impl Default for AssignmentSettings {
 }
 
 /// Which sensor id is on which segment, as learnt.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Proposal {
-    /// Sensor id per segment, [`Segment::ALL`] order (torso, upper arm, forearm).
-    pub ids: [u8; 3],
+    /// Sensor id per segment of the body, in body order (torso, then each arm's upper arm and
+    /// forearm).
+    pub ids: Vec<(BodySegment, u8)>,
 }
 
 impl Proposal {
-    /// The sensor map: (id, segment) in [`Segment::ALL`] order.
-    pub fn map(&self) -> [(u8, Segment); 3] {
-        Segment::ALL.map(|s| (self.ids[s.index()], s))
+    /// The sensor map: (id, segment) in body order.
+    pub fn map(&self) -> Vec<(u8, BodySegment)> {
+        self.ids.iter().map(|&(s, id)| (id, s)).collect()
     }
 
     /// `torso 2, upper_arm 0, forearm 1`.
     pub fn describe(&self) -> String {
-        self.map()
+        self.ids
             .iter()
-            .map(|(id, s)| format!("{s} {id}"))
+            .map(|(s, id)| format!("{s} {id}"))
             .collect::<Vec<_>>()
             .join(", ")
     }
@@ -80,12 +93,14 @@ impl Proposal {
 pub enum AssignmentPhase {
     /// Nothing running.
     Idle,
-    /// Step `step` (0..3) of [`ORDER`]: the subject moves `segment`.
+    /// Step `step` of [`order`]: the subject moves `segment`.
     Step {
-        /// Index into [`ORDER`].
+        /// Index into [`order`].
         step: usize,
+        /// How many steps there are.
+        steps: usize,
         /// The segment to move.
-        segment: Segment,
+        segment: BodySegment,
         /// True once the movement is being measured (after the get-ready time).
         measuring: bool,
         /// Fraction of the step done, 0..1.
@@ -97,8 +112,8 @@ pub enum AssignmentPhase {
     Proposed {
         /// The assignment.
         proposal: Proposal,
-        /// How far each board turned in each step (degrees), in [`ORDER`] order.
-        motion_deg: [Vec<(u8, f64)>; 3],
+        /// How far each board turned in each step (degrees), in [`order`] order.
+        motion_deg: Vec<Vec<(u8, f64)>>,
     },
     /// Gave up, with what to do about it.
     Failed(String),
@@ -116,22 +131,27 @@ enum State {
 #[derive(Clone, Debug)]
 pub struct Assignment {
     settings: AssignmentSettings,
+    arms: Arms,
+    order: Vec<BodySegment>,
     state: State,
     now_s: f64,
     last_update_s: Option<f64>,
-    motion: [BTreeMap<u8, f64>; 3],
+    motion: Vec<BTreeMap<u8, f64>>,
     rates: Vec<(u8, f64)>,
 }
 
 impl Assignment {
-    /// An idle assignment.
-    pub fn new(settings: AssignmentSettings) -> Assignment {
+    /// An idle assignment for a body with `arms`.
+    pub fn new(settings: AssignmentSettings, arms: Arms) -> Assignment {
+        let order = order(arms);
         Assignment {
             settings,
+            arms,
+            motion: vec![BTreeMap::new(); order.len()],
+            order,
             state: State::Idle,
             now_s: 0.0,
             last_update_s: None,
-            motion: Default::default(),
             rates: Vec::new(),
         }
     }
@@ -144,7 +164,7 @@ impl Assignment {
         };
         self.now_s = now_s;
         self.last_update_s = None;
-        self.motion = Default::default();
+        self.motion = vec![BTreeMap::new(); self.order.len()];
     }
 
     /// Abandon the run or discard the proposal.
@@ -159,12 +179,12 @@ impl Assignment {
 
     /// The proposal, taken on the operator's confirmation (then idle).
     pub fn confirm(&mut self) -> Option<Proposal> {
-        match self.state {
-            State::Proposed(p) => {
-                self.state = State::Idle;
-                Some(p)
+        match std::mem::replace(&mut self.state, State::Idle) {
+            State::Proposed(p) => Some(p),
+            other => {
+                self.state = other;
+                None
             }
-            _ => None,
         }
     }
 
@@ -189,16 +209,16 @@ impl Assignment {
         if elapsed < s.get_ready_s + s.measure_s {
             return None;
         }
-        if step + 1 < ORDER.len() {
+        if step + 1 < self.order.len() {
             self.state = State::Step {
                 step: step + 1,
                 started_s: now_s,
             };
             return None;
         }
-        let outcome = decide(&self.motion, &s);
+        let outcome = decide(&self.order, self.arms, &self.motion, &s);
         self.state = match &outcome {
-            Ok(p) => State::Proposed(*p),
+            Ok(p) => State::Proposed(p.clone()),
             Err(why) => State::Failed(why.clone()),
         };
         Some(outcome)
@@ -207,11 +227,7 @@ impl Assignment {
     /// What the subject is asked to do now, if anything.
     pub fn cue(&self) -> Option<Cue> {
         match self.state {
-            State::Step { step, .. } => Some(match ORDER[step] {
-                Segment::UpperArm => Cue::MoveUpperArm,
-                Segment::Forearm => Cue::MoveForearm,
-                Segment::Torso => Cue::LeanTorso,
-            }),
+            State::Step { step, .. } => Some(cue_for(self.order[step])),
             _ => None,
         }
     }
@@ -225,27 +241,52 @@ impl Assignment {
                 let elapsed = self.now_s - started_s;
                 AssignmentPhase::Step {
                     step: *step,
-                    segment: ORDER[*step],
+                    steps: self.order.len(),
+                    segment: self.order[*step],
                     measuring: elapsed >= s.get_ready_s,
                     progress: (elapsed / (s.get_ready_s + s.measure_s)).clamp(0.0, 1.0),
                     rates: self.rates.clone(),
                 }
             }
             State::Proposed(p) => AssignmentPhase::Proposed {
-                proposal: *p,
-                motion_deg: self.motion.clone().map(|m| m.into_iter().collect()),
+                proposal: p.clone(),
+                motion_deg: self
+                    .motion
+                    .iter()
+                    .map(|m| m.iter().map(|(k, v)| (*k, *v)).collect())
+                    .collect(),
             },
             State::Failed(why) => AssignmentPhase::Failed(why.clone()),
         }
     }
 }
 
+/// The cue that asks the subject to move `segment` (the right arm's, or the one arm's, cues
+/// have no side).
+pub fn cue_for(segment: BodySegment) -> Cue {
+    let left = segment.side == Some(Side::Left);
+    match (segment.segment, left) {
+        (Segment::UpperArm, false) => Cue::MoveUpperArm,
+        (Segment::UpperArm, true) => Cue::MoveLeftUpperArm,
+        (Segment::Forearm, false) => Cue::MoveForearm,
+        (Segment::Forearm, true) => Cue::MoveLeftForearm,
+        (Segment::Torso, _) => Cue::LeanTorso,
+    }
+}
+
 /// What the subject is told for each segment.
-pub fn instruction(segment: Segment) -> &'static str {
-    match segment {
-        Segment::UpperArm => "swing the whole arm at the shoulder, elbow kept still",
-        Segment::Forearm => "bend and straighten the elbow, upper arm kept still",
-        Segment::Torso => "lean the trunk forward and back, arm relaxed",
+pub fn instruction(segment: BodySegment) -> String {
+    let arm = match segment.side {
+        Some(side) => format!("the {side} arm"),
+        None => "the arm".to_string(),
+    };
+    match segment.segment {
+        Segment::UpperArm => format!("swing {arm} at the shoulder, elbow kept still"),
+        Segment::Forearm => match segment.side {
+            Some(side) => format!("bend and straighten the {side} elbow, upper arm kept still"),
+            None => "bend and straighten the elbow, upper arm kept still".to_string(),
+        },
+        Segment::Torso => "lean the trunk forward and back, arms relaxed".to_string(),
     }
 }
 
@@ -253,7 +294,7 @@ pub fn instruction(segment: Segment) -> &'static str {
 fn clear_winner(
     motion: &BTreeMap<u8, f64>,
     candidates: &[u8],
-    segment: Segment,
+    segment: BodySegment,
     s: &AssignmentSettings,
 ) -> Result<u8, String> {
     let mut ranked: Vec<(u8, f64)> = candidates
@@ -274,32 +315,53 @@ fn clear_winner(
         return Ok(best);
     }
     Err(format!(
-        "no board moved clearly when the {segment} was to move ({}): {} and run it again",
+        "no board moved clearly when the {} was to move ({}): {} and run it again",
+        segment.label(),
         listing(),
         instruction(segment)
     ))
 }
 
-/// The proposal from each step's motion, or why none is clear.
-fn decide(motion: &[BTreeMap<u8, f64>; 3], s: &AssignmentSettings) -> Result<Proposal, String> {
+/// The proposal from each step's motion (steps in `order`), or why none is clear. Each arm's
+/// forearm is decided first (it turns alone when the elbow bends), then its upper arm (the
+/// forearm turns with it when the arm swings), and the torso last, of what is left.
+fn decide(
+    order: &[BodySegment],
+    arms: Arms,
+    motion: &[BTreeMap<u8, f64>],
+    s: &AssignmentSettings,
+) -> Result<Proposal, String> {
     let mut ids: Vec<u8> = motion.iter().flat_map(|m| m.keys().copied()).collect();
     ids.sort_unstable();
     ids.dedup();
-    if ids.len() < 3 {
+    if ids.len() < order.len() {
         return Err(format!(
-            "only {} sensor(s) streamed during the assignment; three are needed",
-            ids.len()
+            "only {} sensor(s) streamed during the assignment; {} are needed",
+            ids.len(),
+            order.len()
         ));
     }
-    let step = |seg: Segment| ORDER.iter().position(|s| *s == seg).unwrap_or(0);
-    let forearm = clear_winner(&motion[step(Segment::Forearm)], &ids, Segment::Forearm, s)?;
-    ids.retain(|id| *id != forearm);
-    let upper_arm = clear_winner(&motion[step(Segment::UpperArm)], &ids, Segment::UpperArm, s)?;
-    ids.retain(|id| *id != upper_arm);
-    let torso = clear_winner(&motion[step(Segment::Torso)], &ids, Segment::Torso, s)?;
-    Ok(Proposal {
-        ids: [torso, upper_arm, forearm],
-    })
+    let step = |seg: BodySegment| order.iter().position(|s| *s == seg).unwrap_or(0);
+    let mut decisions: Vec<BodySegment> = arms
+        .sides()
+        .iter()
+        .flat_map(|&side| {
+            [Segment::Forearm, Segment::UpperArm].map(|s| BodySegment::of(s, side, arms))
+        })
+        .collect();
+    decisions.push(BodySegment::TORSO);
+    let mut found = Vec::with_capacity(decisions.len());
+    for seg in decisions {
+        let id = clear_winner(&motion[step(seg)], &ids, seg, s)?;
+        ids.retain(|i| *i != id);
+        found.push((seg, id));
+    }
+    let ids = arms
+        .segments()
+        .into_iter()
+        .filter_map(|seg| found.iter().find(|(s, _)| *s == seg).copied())
+        .collect();
+    Ok(Proposal { ids })
 }
 
 #[cfg(test)]
@@ -307,7 +369,7 @@ mod tests {
     use super::*;
 
     /// Run the whole sequence with `rates_for(segment moved) -> rates`.
-    fn run(a: &mut Assignment, rates_for: impl Fn(Segment) -> Vec<(u8, f64)>) -> Vec<Cue> {
+    fn run(a: &mut Assignment, rates_for: impl Fn(BodySegment) -> Vec<(u8, f64)>) -> Vec<Cue> {
         a.start(0.0);
         let mut cues = Vec::new();
         let mut t = 0.0;
@@ -326,19 +388,42 @@ mod tests {
     }
 
     /// Boards 5 (torso), 3 (upper arm), 9 (forearm), 7 (on the table), as the body moves them.
-    fn body(moved: Segment) -> Vec<(u8, f64)> {
+    fn body(moved: BodySegment) -> Vec<(u8, f64)> {
         let r = |on: bool| if on { 100.0 } else { 2.0 };
         vec![
-            (5, r(moved == Segment::Torso)),
-            (3, r(moved != Segment::Forearm)),
+            (5, r(moved.is_torso())),
+            (3, r(moved.segment != Segment::Forearm)),
             (9, 100.0),
             (7, 1.0),
         ]
     }
 
+    /// Both arms: 4 torso, 0/1 right upper arm/forearm, 2/3 left, 8 on the table. Moving an
+    /// upper arm turns its forearm; leaning turns everything.
+    fn two_arms(moved: BodySegment) -> Vec<(u8, f64)> {
+        let on = |id: u8| {
+            let (seg, side) = match id {
+                0 => (Segment::UpperArm, Side::Right),
+                1 => (Segment::Forearm, Side::Right),
+                2 => (Segment::UpperArm, Side::Left),
+                3 => (Segment::Forearm, Side::Left),
+                _ => (Segment::Torso, Side::Right),
+            };
+            moved.is_torso()
+                || (moved.side == Some(side)
+                    && (moved.segment == seg
+                        || (moved.segment, seg) == (Segment::UpperArm, Segment::Forearm)))
+        };
+        [4u8, 0, 1, 2, 3]
+            .into_iter()
+            .map(|id| (id, if on(id) { 100.0 } else { 2.0 }))
+            .chain([(8, 1.0)])
+            .collect()
+    }
+
     #[test]
     fn learns_which_board_is_where_from_what_moves() {
-        let mut a = Assignment::new(AssignmentSettings::DEFAULT);
+        let mut a = Assignment::new(AssignmentSettings::DEFAULT, Arms::Right);
         let cues = run(&mut a, body);
         assert_eq!(
             cues,
@@ -348,7 +433,6 @@ mod tests {
         let AssignmentPhase::Proposed { proposal, .. } = a.phase() else {
             panic!("{:?}", a.phase());
         };
-        assert_eq!(proposal.ids, [5, 3, 9]);
         assert_eq!(proposal.describe(), "torso 5, upper_arm 3, forearm 9");
         assert_eq!(a.cue(), None, "no cue once done");
         assert_eq!(a.confirm(), Some(proposal));
@@ -357,12 +441,35 @@ mod tests {
     }
 
     #[test]
+    fn learns_five_boards_of_both_arms() {
+        let mut a = Assignment::new(AssignmentSettings::DEFAULT, Arms::Both);
+        let cues = run(&mut a, two_arms);
+        assert_eq!(
+            cues,
+            [
+                Cue::MoveUpperArm,
+                Cue::MoveForearm,
+                Cue::MoveLeftUpperArm,
+                Cue::MoveLeftForearm,
+                Cue::LeanTorso
+            ]
+        );
+        let AssignmentPhase::Proposed { proposal, .. } = a.phase() else {
+            panic!("{:?}", a.phase());
+        };
+        assert_eq!(
+            proposal.describe(),
+            "torso 4, upper_arm_right 0, forearm_right 1, upper_arm_left 2, forearm_left 3"
+        );
+    }
+
+    #[test]
     fn an_unclear_step_fails_and_names_it() {
-        let mut a = Assignment::new(AssignmentSettings::DEFAULT);
+        let mut a = Assignment::new(AssignmentSettings::DEFAULT, Arms::Right);
         // The subject swung the whole arm when asked to bend the elbow: two boards tie.
         run(&mut a, |moved| {
             let mut r = body(moved);
-            if moved == Segment::Forearm {
+            if moved.segment == Segment::Forearm {
                 r[1].1 = 100.0;
             }
             r
@@ -375,8 +482,8 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert_eq!(a.confirm(), None);
-        let mut a = Assignment::new(AssignmentSettings::DEFAULT);
+        let mut a = Assignment::new(AssignmentSettings::DEFAULT, Arms::Right);
         run(&mut a, |_| vec![(1, 100.0), (2, 100.0)]);
-        assert!(matches!(a.phase(), AssignmentPhase::Failed(w) if w.contains("three are needed")));
+        assert!(matches!(a.phase(), AssignmentPhase::Failed(w) if w.contains("3 are needed")));
     }
 }

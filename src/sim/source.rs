@@ -9,30 +9,46 @@ use std::time::{Duration, Instant};
 use super::{ArmAngles, SimSettings, Simulator};
 use crate::acquisition::source::Connection;
 use crate::acquisition::{Connector, LinkError, OpenError, Source};
+use crate::kinematics::Side;
 use crate::protocol::frame::decode_cues;
 
 /// Granularity of the simulated stream: bytes are produced in chunks of this much time.
 const TICK: Duration = Duration::from_millis(5);
 
+/// The truth of every simulated arm at one instant.
+type Truths = (f64, Vec<(Side, ArmAngles)>);
+
 /// The simulator's ground truth as of its latest sample, shared with the monitor (which shows
 /// it beside the measured angles).
 #[derive(Clone, Debug, Default)]
-pub struct SimProbe(Arc<Mutex<Option<(f64, ArmAngles)>>>);
+pub struct SimProbe(Arc<Mutex<Option<Truths>>>);
 
 impl SimProbe {
-    /// Simulated time and true angles of the latest sample, if any.
+    /// Simulated time and true angles of the first simulated arm's latest sample, if any.
     pub fn get(&self) -> Option<(f64, ArmAngles)> {
-        *self
+        let g = self
             .0
             .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (t, arms) = g.as_ref()?;
+        Some((*t, arms.first()?.1))
     }
 
-    fn set(&self, t_s: f64, angles: ArmAngles) {
+    /// Simulated time and true angles of the arm on `side`, if it is simulated.
+    pub fn get_arm(&self, side: Side) -> Option<(f64, ArmAngles)> {
+        let g = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (t, arms) = g.as_ref()?;
+        arms.iter().find(|(s, _)| *s == side).map(|(_, a)| (*t, *a))
+    }
+
+    fn set(&self, t_s: f64, arms: Vec<(Side, ArmAngles)>) {
         *self
             .0
             .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner) = Some((t_s, angles));
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = Some((t_s, arms));
     }
 }
 
@@ -101,7 +117,7 @@ impl Source for SimStream {
             let dt = due - self.sim.time_s();
             self.sim.advance(dt, &mut self.pending);
             let t = self.sim.time_s();
-            self.probe.set(t, self.sim.truth_at(t).angles);
+            self.probe.set(t, self.sim.truths_at(t));
         }
         let n = self.pending.len().min(buf.len());
         buf[..n].copy_from_slice(&self.pending[..n]);

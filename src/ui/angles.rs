@@ -6,6 +6,12 @@
 //! pane says why: segments the config does not map, or no calibration yet. While a mapped
 //! sensor is silent, the title says which one (its segment's last orientation is held).
 //! Too short for borders (40×12), the table keeps a title line and drops range of motion.
+//!
+//! With both arms the table has a column per arm and their difference (`R−L`, the asymmetry a
+//! clinician compares), then each arm's range of motion where the width allows (from 70
+//! columns), and the chart draws both elbows. What degrades first as the pane shrinks: the
+//! simulator's truth, the ranges of motion, the full angle names; the two arms and their
+//! difference stay.
 
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -52,7 +58,9 @@ const UNDEFINED_LEGEND: [&str; 2] = [
 fn title(app: &App) -> (String, bool) {
     let silent = app.silent_segments();
     let text = match silent.as_slice() {
-        _ if app.angles.is_none() => return (" joint angles ".into(), false),
+        _ if app.arms.iter().all(|a| a.angles.is_none()) => {
+            return (" joint angles ".into(), false);
+        }
         [] => return (" joint angles ".into(), false),
         _ if app.no_data() => " joint angles: no data, last values ".into(),
         [one] => format!(" joint angles: no data from {one} "),
@@ -129,9 +137,10 @@ fn block(app: &App, area: Rect, compact: bool, theme: &Theme) -> Block<'static> 
     }
     .title(Span::styled(title, style));
     let undefined = app
-        .angles
-        .as_ref()
-        .is_some_and(|a| a.readings.iter().any(|r| !r.valid));
+        .arms
+        .iter()
+        .filter_map(|a| a.angles.as_ref())
+        .any(|a| a.readings.iter().any(|r| !r.valid));
     let legend = UNDEFINED_LEGEND
         .iter()
         .find(|l| l.chars().count() + 2 <= usize::from(area.width))
@@ -168,26 +177,33 @@ fn angle_row<'a>(
 fn render_table(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let compact = area.height < TABLE_ROWS;
     let block = block(app, area, compact, theme);
-    let Some(angles) = &app.angles else {
+    if app.arms.iter().all(|a| a.angles.is_none()) {
         let mut lines = no_angles(app, theme);
         if !compact {
             lines.insert(0, Line::from(""));
         }
         frame.render_widget(Paragraph::new(lines).block(block), area);
         return;
+    }
+    if app.both_arms() {
+        return render_both(frame, area, app, block, compact, theme);
+    }
+    let arm = app.arm();
+    let Some(angles) = &arm.angles else {
+        return;
     };
     let l = Columns {
         compact,
         narrow: area.width < NARROW_WIDTH,
         rom: area.width >= ROM_MIN_WIDTH,
-        truth: app.truth.is_some() && !compact,
+        truth: arm.truth.is_some() && !compact,
     };
     let names = if l.narrow { SHORT_NAMES } else { ANGLE_NAMES };
     let rows = names
         .iter()
         .zip(&angles.readings)
         .enumerate()
-        .map(|(i, (name, r))| angle_row(name, r, app.truth.map(|t| t[i]), l, theme));
+        .map(|(i, (name, r))| angle_row(name, r, arm.truth.map(|t| t[i]), l, theme));
     let mut header = vec!["", "now"];
     let mut widths = vec![
         Constraint::Length(if l.narrow { 8 } else { 19 }),
@@ -208,29 +224,132 @@ fn render_table(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(table, area);
 }
 
+/// Minimum width for each arm's range of motion beside the two arms and their difference.
+const BOTH_ROM_MIN_WIDTH: u16 = 70;
+
+/// A value cell: the reading, or `—` without one (that arm is not calibrated or silent).
+fn value_cell(r: Option<&AngleReading>, theme: &Theme) -> Cell<'static> {
+    match r {
+        Some(r) if r.valid => Cell::from(format!("{:>7.1}°", r.value_deg)),
+        Some(r) => Cell::from(Span::styled(format!("{:>7.1}?", r.value_deg), theme.dim())),
+        None => Cell::from(Span::styled("      —", theme.dim())),
+    }
+}
+
+/// Both arms side by side: each angle of the right and the left arm, their difference, and
+/// each arm's range of motion when the pane is wide enough.
+fn render_both(
+    frame: &mut Frame,
+    area: Rect,
+    app: &App,
+    block: Block<'static>,
+    compact: bool,
+    theme: &Theme,
+) {
+    let narrow = area.width < NARROW_WIDTH;
+    let rom = area.width >= BOTH_ROM_MIN_WIDTH;
+    let names = if narrow { SHORT_NAMES } else { ANGLE_NAMES };
+    let readings: Vec<Option<&[AngleReading; 5]>> = app
+        .arms
+        .iter()
+        .map(|a| a.angles.as_ref().map(|v| &v.readings))
+        .collect();
+    let rows = names.iter().enumerate().map(|(i, name)| {
+        let at = |k: usize| readings.get(k).copied().flatten().map(|r| &r[i]);
+        let mut cells = vec![
+            Cell::from(*name),
+            value_cell(at(0), theme),
+            value_cell(at(1), theme),
+        ];
+        let diff = match (at(0), at(1)) {
+            (Some(r), Some(l)) if r.valid && l.valid => {
+                Cell::from(format!("{:>+7.1}°", r.value_deg - l.value_deg))
+            }
+            _ => Cell::from(Span::styled("      —", theme.dim())),
+        };
+        cells.push(diff);
+        if rom {
+            for k in 0..2 {
+                let text = at(k).map_or("      —".into(), rom_text);
+                cells.push(Cell::from(Span::styled(text, theme.dim())));
+            }
+        }
+        Row::new(cells)
+    });
+    let side = |k: usize| app.arms.get(k).map_or("", |a| a.side.name());
+    let mut header = vec![
+        "".to_string(),
+        format!("{:>8}", side(0)),
+        format!("{:>8}", side(1)),
+    ];
+    header.push("     R−L".into());
+    let mut widths = vec![
+        Constraint::Length(if narrow { 8 } else { 19 }),
+        Constraint::Length(9),
+        Constraint::Length(9),
+        Constraint::Length(9),
+    ];
+    if rom {
+        header.push(format!("{} range", side(0)));
+        header.push(format!("{} range", side(1)));
+        widths.extend([Constraint::Length(16), Constraint::Length(16)]);
+    }
+    let mut table = Table::new(rows, widths).block(block);
+    if !compact {
+        table = table.header(Row::new(header).style(theme.dim()));
+    }
+    frame.render_widget(table, area);
+}
+
+/// Range-of-motion text of one reading.
+fn rom_text(r: &AngleReading) -> String {
+    rom(r)
+}
+
 fn render_chart(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
-    let elbow: Vec<(f64, f64)> = app.elbow_history.points.iter().copied().collect();
-    let elev: Vec<(f64, f64)> = app.elevation_history.points.iter().copied().collect();
+    let series =
+        |h: &crate::app::History| -> Vec<(f64, f64)> { h.points.iter().copied().collect() };
+    let first = app.arm();
+    // Both arms: both elbows; one arm: its elbow and its shoulder elevation.
+    let (a, b, names) = match app.arms.as_slice() {
+        [r, l, ..] => (
+            series(&r.elbow_history),
+            series(&l.elbow_history),
+            [
+                format!("{} elbow flexion", r.side),
+                format!("{} elbow flexion", l.side),
+            ],
+        ),
+        _ => (
+            series(&first.elbow_history),
+            series(&first.elevation_history),
+            [
+                "elbow flexion".to_string(),
+                "shoulder elevation".to_string(),
+            ],
+        ),
+    };
     // The newest point, not the clock: a frozen display keeps a still chart. Snapped to one
     // column so the whole chart shifts by whole cells (a sub-cell scroll repaints every cell,
     // most of a frame's terminal bytes over SSH).
-    let newest = app.elbow_history.points.back().map_or(app.now_s, |p| p.0);
+    let newest = first.elbow_history.points.back().map_or(app.now_s, |p| p.0);
     let step = HISTORY_S / f64::from(area.width.saturating_sub(CHART_AXIS_COLS).max(1));
     let t1 = (newest / step).ceil() * step;
     let t0 = t1 - HISTORY_S;
+    let [n0, n1] = names;
     let datasets = vec![
         Dataset::default()
-            .name("elbow flexion")
+            .name(n0)
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
             .style(theme.level(Level::Ok).fg(theme.series(0)))
-            .data(&elbow),
+            .data(&a),
         Dataset::default()
-            .name("shoulder elevation")
+            .name(n1)
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
             .style(theme.level(Level::Ok).fg(theme.series(1)))
-            .data(&elev),
+            .data(&b),
     ];
     let chart = Chart::new(datasets)
         .block(Block::bordered().title(Span::styled(" last 10 s ", theme.accent())))

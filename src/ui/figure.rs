@@ -109,7 +109,7 @@ pub fn render_no_data(frame: &mut Frame, area: Rect, title: &str, why: String, t
 /// The pane's border: view name (or "T-pose reference" before a calibration) and axes.
 fn block(app: &App, theme: &Theme) -> Block<'static> {
     let (h_label, v_label) = axis_labels(app.view);
-    let title = if app.figure.is_some() {
+    let title = if app.arms.iter().any(|a| a.figure.is_some()) {
         format!(" figure: {} view ", app.view.name())
     } else {
         format!(" {} view: T-pose reference ", app.view.name())
@@ -143,9 +143,11 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         .x_bounds([-hx, hx])
         .y_bounds([centre_y - hy, centre_y + hy])
         .paint(|ctx| {
-            draw(ctx, app, &app.ghost, theme.ghost());
+            for arm in &app.arms {
+                draw(ctx, app, &arm.ghost, theme.ghost());
+            }
             ctx.layer();
-            if let Some(f) = &app.figure {
+            for f in app.arms.iter().filter_map(|a| a.figure.as_ref()) {
                 draw(ctx, app, f, theme.figure());
                 let pts: Vec<(f64, f64)> = f.joints[1..]
                     .iter()

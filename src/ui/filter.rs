@@ -81,6 +81,28 @@ pub fn heading_line(h: &HeadingView) -> Option<(String, Level)> {
     ))
 }
 
+/// Every arm's heading line: the arm's alone, or with both arms each after its side
+/// (`right: …  left: …`), at the worse level of the two.
+fn heading_lines(app: &App) -> Option<(String, Level)> {
+    if !app.both_arms() {
+        return heading_line(&app.arm().heading);
+    }
+    let mut level = Level::Ok;
+    let parts: Vec<String> = app
+        .arms
+        .iter()
+        .filter_map(|a| {
+            let (text, l) = heading_line(&a.heading)?;
+            if l > level {
+                level = l;
+            }
+            let text = text.trim().trim_start_matches("heading: ").to_string();
+            Some(format!("{}: {text}", a.side))
+        })
+        .collect();
+    (!parts.is_empty()).then(|| (format!(" heading {} ", parts.join(" │ ")), level))
+}
+
 /// Draw the filter table.
 pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let widths = [
@@ -105,7 +127,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     ];
     let rows: Vec<Row> = app.filters.iter().map(|f| row(f, theme)).collect();
     let mut block = Block::bordered().title(Span::styled(" filters ", theme.accent()));
-    if let Some((text, level)) = heading_line(&app.heading) {
+    if let Some((text, level)) = heading_lines(app) {
         block = block.title_bottom(Span::styled(text, theme.level(level)));
     }
     let table = Table::new(rows, widths)

@@ -112,10 +112,23 @@ fn fields(app: &App, theme: &Theme) -> Vec<Field> {
         ));
     }
     v.push(calibration_field(app, theme));
-    if let Some(s) = app.heading.shoulder.filter(|s| s.reset_due) {
+    let due = app
+        .arms
+        .iter()
+        .filter_map(|a| Some((a.side, a.heading.shoulder.filter(|s| s.reset_due)?)))
+        .max_by(|a, b| a.1.bound_deg.total_cmp(&b.1.bound_deg));
+    if let Some((side, s)) = due {
         // Plane and rotation carry the torso/upper-arm heading error; elevation does not (the
         // filter pane says so). Short enough to keep beside the link at 80 columns.
-        let text = format!("shoulder may have drifted up to {:.0}°: h", s.bound_deg);
+        let which = if app.both_arms() {
+            format!("{side} ")
+        } else {
+            String::new()
+        };
+        let text = format!(
+            "{which}shoulder may have drifted up to {:.0}°: h",
+            s.bound_deg
+        );
         v.push(field(text, theme.level(Level::Warn), 2));
     }
     let heading = format!("heading {}", app.calibration.heading_mode);

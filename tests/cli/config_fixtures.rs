@@ -45,7 +45,7 @@ const INVALID: [(&str, &str, usize, &str); 28] = [
         "unknown_segment",
         "sensor[1].segment",
         7,
-        "torso, upper_arm or forearm",
+        "expected one of: torso, upper_arm, forearm, upper_arm_right",
     ),
     ("unknown_side", "body.side", 2, "`middle`"),
     ("unknown_source_kind", "source.kind", 2, "`tcp`"),

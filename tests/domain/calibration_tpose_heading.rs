@@ -35,7 +35,7 @@ fn errors(cfg: &Config, req: CalibrationRequest) -> ([f64; 5], [f64; 5]) {
     while h.now_s < end {
         let t = h.now_s + SAMPLE_S;
         h.run_until(t);
-        let (Some(a), Some(truth)) = (&h.app.angles, h.app.truth) else {
+        let (Some(a), Some(truth)) = (&h.app.arm().angles, h.app.arm().truth) else {
             continue;
         };
         for (i, r) in a.readings.iter().enumerate().filter(|(_, r)| r.valid) {

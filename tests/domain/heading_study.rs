@@ -2,7 +2,7 @@
 //! section 4): simulated 6-axis sessions with per-sensor heading drift plus a random walk,
 //! elbow axes tilted from the segment axes, random mountings, 0.2° orientation noise and Q14
 //! wire quantisation, varied arm motion with rests. Every session goes simulator wire bytes →
-//! decoder → T+N calibration (`capture_pose`, `solve_tpose_npose`) → `Calibration::apply` →
+//! decoder → T+N calibration (`capture_pose`, `solve_tpose_npose`) → `ArmCalibration::apply` →
 //! the heading filter → `joint_angles`, and is scored against `joint_angles` of the true
 //! segments after the first minute (for the short sessions, after 30 s).
 //!
@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use armcap::calibration::{
-    Calibration, HeadingMode, Pose, Settings as CalSettings, capture_pose, solve_tpose_npose,
+    ArmCalibration, HeadingMode, Pose, Settings as CalSettings, capture_pose, solve_tpose_npose,
 };
 use armcap::heading::{
     Correction, ElbowHeadingTrack, ElbowInput, OfflineMode, Settings, ShoulderDrift,
@@ -98,7 +98,7 @@ struct Session {
     truth: Vec<[DQuat; 3]>,
     drift_rad: Vec<[f64; 3]>,
     axes: [DVec3; 2],
-    calibration: Calibration,
+    calibration: ArmCalibration,
 }
 
 fn simulate(spec: Spec) -> Session {
@@ -153,7 +153,7 @@ fn simulate(spec: Spec) -> Session {
 }
 
 /// T-pose and N-pose captured over ±0.25 s, independent headings (6-axis sensors).
-fn calibrate(left: bool, t_s: &[f64], raw: &[[DQuat; 3]]) -> Calibration {
+fn calibrate(left: bool, t_s: &[f64], raw: &[[DQuat; 3]]) -> ArmCalibration {
     let window = |centre: f64| -> [Vec<DQuat>; 3] {
         std::array::from_fn(|i| {
             t_s.iter()

@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use armcap::calibration::{
-    Calibration, HeadingMode, Pose, Settings, capture_pose, solve_tpose, solve_tpose_npose,
+    ArmCalibration, HeadingMode, Pose, Settings, capture_pose, solve_tpose, solve_tpose_npose,
 };
 use armcap::kinematics::{
     BodyModel, JointAngles, SegmentLengths, Side, forward, joint_angles, rotation_angle,
@@ -41,7 +41,7 @@ fn calibrate(
     mode: HeadingMode,
     npose: bool,
     noise_deg: f64,
-) -> Calibration {
+) -> ArmCalibration {
     let settings = Settings {
         heading_mode: mode,
         ..Settings::DEFAULT
@@ -139,7 +139,7 @@ impl Errors {
 /// Run `frames` random poses through the calibrated pipeline; largest errors.
 fn run_session(
     rig: &Rig,
-    cal: &Calibration,
+    cal: &ArmCalibration,
     rng: &mut Rng,
     frames: usize,
     noise_deg: f64,
@@ -176,7 +176,7 @@ fn run_session(
 }
 
 /// The solved headings equal the rig's (K is fully identified, not just up to a common turn).
-fn assert_headings(rig: &Rig, cal: &Calibration, sensors: std::ops::Range<usize>) {
+fn assert_headings(rig: &Rig, cal: &ArmCalibration, sensors: std::ops::Range<usize>) {
     for i in sensors {
         let d = subject::angle_diff_deg(
             cal.heading_rad[i].to_degrees(),
@@ -453,7 +453,7 @@ fn sensor_noise_alone_never_trips_the_stillness_check_but_motion_does() {
     }
     match capture_pose(Pose::TPose, [&w[0], &w[1], &w[2]], threshold) {
         Err(armcap::calibration::CaptureError::Moving { segment, .. }) => {
-            assert_eq!(segment, armcap::kinematics::Segment::Forearm)
+            assert_eq!(segment, armcap::kinematics::Segment::Forearm.into())
         }
         other => panic!("motion not caught: {other:?}"),
     }

@@ -12,7 +12,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use armcap::calibration::{
-    Calibration, HeadingMode, Pose, Settings, average_orientation, capture_pose, solve_tpose_npose,
+    ArmCalibration, HeadingMode, Pose, Settings, average_orientation, capture_pose,
+    solve_tpose_npose,
 };
 use armcap::heading::{ElbowHeading, ElbowInput, Settings as HeadingSettings};
 use armcap::kinematics::{BodyModel, Side, joint_angles};
@@ -88,7 +89,7 @@ impl Bench {
     }
 
     /// T-pose at 0 s, N-pose at 5 s, independent headings (6-axis sensors).
-    fn calibrate(&self, rng: &mut Rng) -> Calibration {
+    fn calibrate(&self, rng: &mut Rng) -> ArmCalibration {
         let settings = Settings {
             heading_mode: HeadingMode::Independent,
             ..Settings::DEFAULT
@@ -107,7 +108,7 @@ impl Bench {
     fn read(
         &self,
         rng: &mut Rng,
-        cal: &Calibration,
+        cal: &ArmCalibration,
         g: &[DQuat; 3],
         t_s: f64,
         f: impl Fn(&[DQuat; 3]) -> f64,

@@ -27,7 +27,10 @@ fn drifting(mode: HeadingCorrection) -> Config {
 
 /// Elbow flexion and forearm rotation errors against the truth at `h.now_s`, degrees.
 fn elbow_errors(h: &Harness) -> [f64; 2] {
-    let out = h.pipeline().output().expect("calibrated output");
+    let out = h
+        .pipeline()
+        .arm_output(armcap::kinematics::Side::Right)
+        .expect("calibrated output");
     let truth = SegmentOrientations::from_array(h.sim.sim.truth_at(h.now_s).segments);
     let want = joint_angles(&BodyModel::default(), &truth);
     let wrap = |a: f64| (a + 540.0).rem_euclid(360.0) - 180.0;
@@ -109,7 +112,9 @@ fn ten_minutes_of_drift_read_as_well_as_no_drift() {
         flexion_off.0 > 10.0 && forearm_off.0 > 10.0,
         "the drift must show without the correction: {flexion_off:?} {forearm_off:?}"
     );
-    let status = on.pipeline().heading_correction_status();
+    let status = on
+        .pipeline()
+        .heading_correction_status(armcap::kinematics::Side::Right);
     let elbow = status.elbow.expect("elbow status");
     assert!(elbow.active && !elbow.needs_motion, "{elbow:?}");
     let rate = DRIFT_DEG_PER_MIN[1] - DRIFT_DEG_PER_MIN[2];
@@ -122,7 +127,12 @@ fn ten_minutes_of_drift_read_as_well_as_no_drift() {
         shoulder.reset_due && shoulder.expected_deg > 20.0,
         "{shoulder:?}"
     );
-    assert!(off.pipeline().heading_correction_status().elbow.is_none());
+    assert!(
+        off.pipeline()
+            .heading_correction_status(armcap::kinematics::Side::Right)
+            .elbow
+            .is_none()
+    );
     // The estimate ran while off: switching on corrects at once.
     off.pipeline_mut()
         .set_heading_correction(HeadingCorrection::Elbow);
@@ -140,7 +150,7 @@ fn a_heading_reset_and_its_undo_rebase_the_correction() {
     h.run_until(t + 90.0);
     let before = h
         .pipeline()
-        .heading_correction_status()
+        .heading_correction_status(armcap::kinematics::Side::Right)
         .elbow
         .expect("status");
     let headings = h
@@ -148,13 +158,14 @@ fn a_heading_reset_and_its_undo_rebase_the_correction() {
         .calibration()
         .expect("cal")
         .calibration
+        .primary()
         .heading_rad;
     // A heading reset (`h`) re-solves the headings from a T-pose: the elbow keeps its estimate,
     // moved by the change of relative heading, so the corrected forearm does not jump.
     finish(&mut h, CalibrationRequest::HeadingReset);
     let after = h
         .pipeline()
-        .heading_correction_status()
+        .heading_correction_status(armcap::kinematics::Side::Right)
         .elbow
         .expect("status");
     let new = h
@@ -162,6 +173,7 @@ fn a_heading_reset_and_its_undo_rebase_the_correction() {
         .calibration()
         .expect("cal")
         .calibration
+        .primary()
         .heading_rad;
     let shift = ((new[2] - headings[2]) - (new[1] - headings[1])).to_degrees();
     let moved = after.offset_deg - before.offset_deg;
@@ -176,7 +188,7 @@ fn a_heading_reset_and_its_undo_rebase_the_correction() {
     );
     let shoulder = h
         .pipeline()
-        .heading_correction_status()
+        .heading_correction_status(armcap::kinematics::Side::Right)
         .shoulder
         .expect("s");
     assert!(
@@ -204,7 +216,7 @@ fn a_new_calibration_starts_the_correction_again() {
     h.run_until(t + 60.0);
     let status = |h: &Harness| {
         h.pipeline()
-            .heading_correction_status()
+            .heading_correction_status(armcap::kinematics::Side::Right)
             .elbow
             .expect("status")
     };
@@ -258,7 +270,9 @@ fn the_screen_shows_the_correction_and_asks_for_a_heading_reset_when_due() {
     let small = sized(&h, 80, 24);
     let header = small.lines().next().expect("header");
     assert!(header.contains("drifted up to"), "{small}");
-    let status = h.pipeline().heading_correction_status();
+    let status = h
+        .pipeline()
+        .heading_correction_status(armcap::kinematics::Side::Right);
     let elbow = status.elbow.expect("elbow");
     let shown = format!("δ {:+.1}° ±{:.1}°", elbow.offset_deg, elbow.sigma_deg);
     assert!(due.contains(&shown), "{shown} not on screen\n{due}");
@@ -297,7 +311,7 @@ fn a_drift_free_subject_is_never_asked_for_a_heading_reset() {
             "asked for h at {:.0} s: {shoulder:?}",
             h.now_s - start
         );
-        assert!(!h.app.heading.shoulder.is_some_and(|v| v.reset_due));
+        assert!(!h.app.arm().heading.shoulder.is_some_and(|v| v.reset_due));
     }
     println!("drift-free subject: largest shoulder bound in 10 min {worst:.2}°");
     assert!(worst < 5.0, "bound {worst:.2}°");

@@ -19,7 +19,7 @@ fn worst_error(side: Side) -> f64 {
     let mut t = done + 2.0;
     while t < done + 30.0 {
         h.run_until(t);
-        let (Some(angles), Some(truth)) = (&h.app.angles, h.app.truth) else {
+        let (Some(angles), Some(truth)) = (&h.app.arm().angles, h.app.arm().truth) else {
             panic!("no angles at {t}")
         };
         for (i, (r, want)) in angles.readings.iter().zip(truth).enumerate() {

@@ -9,7 +9,7 @@ use armcap::config::Config;
 use armcap::config::subjects::SubjectProfile;
 use armcap::engine::EngineCommand;
 use armcap::engine::command::{AssignStep, Switch};
-use armcap::kinematics::{Segment, Side};
+use armcap::kinematics::{BodySegment, Segment, Side};
 use armcap::setup::AssignmentPhase;
 
 use crate::support::harness::Harness;
@@ -112,7 +112,7 @@ fn assign(h: &mut Harness) -> AssignmentPhase {
                 let title = format!(
                     "Sensor assignment {}/3: move the {}",
                     step + 1,
-                    segment.name().replace('_', " ")
+                    segment.label()
                 );
                 let (text, _) = screen(h);
                 assert!(
@@ -126,14 +126,17 @@ fn assign(h: &mut Harness) -> AssignmentPhase {
     }
     assert_eq!(
         cues,
-        [Segment::UpperArm, Segment::Forearm, Segment::Torso],
+        [Segment::UpperArm, Segment::Forearm, Segment::Torso].map(BodySegment::unsided),
         "the subject was cued in order"
     );
     h.sim.engine.assignment()
 }
 
 fn worst_angle_error(h: &Harness) -> f64 {
-    let out = h.pipeline().output().expect("calibrated");
+    let out = h
+        .pipeline()
+        .arm_output(armcap::kinematics::Side::Right)
+        .expect("calibrated");
     let truth = h.sim.truth();
     let got = out.angles.values();
     let plane_valid = out.angles.plane_valid;
@@ -161,7 +164,8 @@ fn guided_assignment_learns_every_wiring_of_the_simulated_subject() {
         h.run_until(1.0);
         match assign(&mut h) {
             AssignmentPhase::Proposed { proposal, .. } => {
-                assert_eq!(proposal.ids, ids, "wiring {ids:?}")
+                let got: Vec<u8> = proposal.ids.iter().map(|(_, id)| *id).collect();
+                assert_eq!(got, ids, "wiring {ids:?}")
             }
             other => panic!("wiring {ids:?}: {other:?}"),
         }
@@ -184,9 +188,9 @@ fn a_confirmed_assignment_is_applied_saved_and_calibrates_true() {
         Side::Right,
         [0.2, 0.18, 0.3, 0.25],
         &[
-            (0, Segment::Torso),
-            (1, Segment::UpperArm),
-            (2, Segment::Forearm),
+            (0, Segment::Torso.into()),
+            (1, Segment::UpperArm.into()),
+            (2, Segment::Forearm.into()),
         ],
     );
     h.sim.engine.set_subject(profile, 0.0, 1.7e9);
@@ -197,16 +201,16 @@ fn a_confirmed_assignment_is_applied_saved_and_calibrates_true() {
     assert!(reply.contains("torso 2, upper_arm 0, forearm 1"), "{reply}");
     assert!(reply.contains("saved for subject anna"), "{reply}");
     let saved = fx.profile.expect("the profile goes out to be saved");
-    let map: Vec<(u8, Segment)> = saved.map();
+    let map: Vec<(u8, BodySegment)> = saved.map();
     assert_eq!(
         map,
         [
-            (2, Segment::Torso),
-            (0, Segment::UpperArm),
-            (1, Segment::Forearm)
+            (2, Segment::Torso.into()),
+            (0, Segment::UpperArm.into()),
+            (1, Segment::Forearm.into())
         ]
     );
-    let mut now: Vec<(u8, Segment)> = h.pipeline().sensors().collect();
+    let mut now: Vec<(u8, BodySegment)> = h.pipeline().sensors().collect();
     now.sort_by_key(|(_, s)| *s);
     assert_eq!(now, map, "the engine runs with the learnt map");
     assert_eq!(
@@ -218,7 +222,13 @@ fn a_confirmed_assignment_is_applied_saved_and_calibrates_true() {
     let done = h.calibrate();
     assert!(h.engine().calibration().is_some());
     h.run_until(done + 30.0);
-    let q = &h.engine().calibration().expect("c").calibration.quality;
+    let q = &h
+        .engine()
+        .calibration()
+        .expect("c")
+        .calibration
+        .primary()
+        .quality;
     assert!(q.suspected.is_empty(), "{:?}", q.warnings);
     assert!(
         worst_angle_error(&h) < ANGLE_TOLERANCE_DEG,
@@ -285,7 +295,7 @@ fn undo_after_a_confirmed_assignment_never_brings_back_a_calibration_of_the_old_
     assert!(h.engine().calibration().is_none());
     h.run_until(h.now_s + 1.0);
     assert!(
-        h.app.angles.is_none(),
+        h.app.arm().angles.is_none(),
         "no angles from the old map's calibration"
     );
     // Calibrate on the new map: the angles follow the truth; an undo goes back to the

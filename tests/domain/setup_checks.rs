@@ -126,7 +126,12 @@ fn run(setup: &Setup) -> Outcome {
         h.step(STEP_S);
     }
     let p = h.engine.calibrations();
-    let q = &p.current().expect("calibrated").calibration.quality;
+    let q = &p
+        .current()
+        .expect("calibrated")
+        .calibration
+        .primary()
+        .quality;
     let report = h.engine.status(h.now_s);
     Outcome {
         failed: None,
@@ -183,13 +188,7 @@ fn the_screen_says_check_the_sensors_when_the_motion_finds_a_swap() {
         "for a while, then the figure again"
     );
     assert!(
-        h.engine()
-            .calibration()
-            .expect("c")
-            .calibration
-            .quality
-            .warnings[0]
-            .contains("look swapped"),
+        h.engine().calibration().expect("c").calibration.warnings()[0].contains("look swapped"),
         "the warning stays with the calibration"
     );
 }

@@ -158,7 +158,11 @@ impl Rig {
             *next_calibration += RECALIBRATE_S;
         }
         self.sim.cue(now, self.engine.cue());
-        if let Some(out) = self.engine.pipeline().output() {
+        if let Some(out) = self
+            .engine
+            .pipeline()
+            .arm_output(armcap::kinematics::Side::Right)
+        {
             self.tally.outputs += 1;
             let a = out.angles;
             let text = format!("{a:?} {:?}", out.positions);

@@ -9,7 +9,7 @@ use armcap::config::subjects::{self, SubjectProfile};
 use armcap::engine::EngineCommand;
 use armcap::engine::harness::STEP_S;
 use armcap::heading::HeadingCorrection;
-use armcap::kinematics::{Segment, Side};
+use armcap::kinematics::{BodySegment, Segment, Side};
 use armcap::pipeline::CalibrationRequest;
 use armcap::recording::session::{CalibrationOrigin, Session, SessionEvent};
 
@@ -25,7 +25,7 @@ const SAME_ANGLES_DEG: f64 = 0.05;
 const CALIBRATION_WITHIN_S: f64 = 40.0;
 
 fn new_profile(cfg: &Config) -> SubjectProfile {
-    let map: Vec<(u8, Segment)> = cfg.sensors.iter().map(|s| (s.id, s.segment)).collect();
+    let map: Vec<(u8, BodySegment)> = cfg.sensors.iter().map(|s| (s.id, s.segment)).collect();
     SubjectProfile::new("p07", cfg.body.side, cfg.body.segments_m, &map)
 }
 
@@ -98,7 +98,12 @@ fn a_restart_gives_the_same_angles_without_calibrating() {
         second.sim.now_s = first.sim.now_s;
         second.sim.ingest(&bytes);
         second.sim.end_frame();
-        let (Some(a), Some(b)) = (first.pipeline().output(), second.pipeline().output()) else {
+        let (Some(a), Some(b)) = (
+            first.pipeline().arm_output(armcap::kinematics::Side::Right),
+            second
+                .pipeline()
+                .arm_output(armcap::kinematics::Side::Right),
+        ) else {
             continue;
         };
         let (a, b) = (a.angles.values(), b.angles.values());
@@ -149,8 +154,8 @@ fn a_calibration_for_another_side_or_map_is_not_restored() {
     assert!(h.engine().calibration().is_none());
     let mut moved = cfg.clone();
     moved.sensors.swap(1, 2);
-    moved.sensors[1].segment = Segment::UpperArm;
-    moved.sensors[2].segment = Segment::Forearm;
+    moved.sensors[1].segment = Segment::UpperArm.into();
+    moved.sensors[2].segment = Segment::Forearm.into();
     let mut h = Harness::new(&moved);
     let said = h.sim.engine.set_subject(made, 0.0, UNIX0_S);
     assert!(said.contains("sensor map differs"), "{said}");

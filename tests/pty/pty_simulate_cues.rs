@@ -52,7 +52,12 @@ fn guided_calibration_completes_through_a_pty_simulator() {
     while live.engine.calibration().is_none() && Instant::now() < deadline {
         live.pump(Instant::now() + PUMP).expect("acquisition alive");
         let now = live.now_s();
-        if live.engine.pipeline().raw_orientations().is_some() {
+        if live
+            .engine
+            .pipeline()
+            .raw_orientations(armcap::kinematics::Side::Right)
+            .is_some()
+        {
             first_data_s.get_or_insert(now);
         }
         if !requested && first_data_s.is_some_and(|t| now - t > ASK_AFTER_S) {
@@ -67,7 +72,7 @@ fn guided_calibration_completes_through_a_pty_simulator() {
     assert!(clean, "the acquisition thread ended cleanly");
     assert!(requested, "the stream reached the engine");
     let cal = calibrated.expect("the guided calibration completed over the pty");
-    let [ua, fa] = cal.quality.t_to_n_angle_deg.expect("T+N");
+    let [ua, fa] = cal.primary().quality.t_to_n_angle_deg.expect("T+N");
     assert!(
         (ua - 90.0).abs() < 3.0 && (fa - 90.0).abs() < 3.0,
         "T→N {ua} {fa}"

@@ -43,7 +43,7 @@ type Valid = [bool; 5];
 
 /// Angles compared: all five, but each only well away from its singular poses.
 fn angles(f: &OutputFrame) -> Option<([f64; 5], Valid)> {
-    let out = f.output?;
+    let out = f.primary().output?;
     let a = out.angles;
     let e = a.shoulder_elevation_deg;
     let plane = a.plane_valid && (PLANE_MARGIN_DEG..=180.0 - PLANE_MARGIN_DEG).contains(&e);

@@ -363,9 +363,14 @@ fn sto_starts_at_the_t_pose_with_every_column_in_the_torso_heading() {
     };
     let settings = cfg.calibration_settings();
     let poses = [(Pose::TPose, 1.0), (Pose::NPose, 4.0)];
-    let timeline = armcap::recording::offline::from_flags(&samples, &poses, Side::Right, &settings)
-        .expect("calibration");
-    let cal = timeline.at(t0).expect("in force");
+    let timeline = armcap::recording::offline::from_flags(
+        &samples,
+        &poses,
+        armcap::kinematics::Arms::Right,
+        &settings,
+    )
+    .expect("calibration");
+    let cal = timeline.at(t0).expect("in force").primary();
     let k_torso = earth_from_body(cal.heading_rad[0]);
     let truth = Simulator::new(SimSettings::default());
     let mut worst = 0.0_f64;

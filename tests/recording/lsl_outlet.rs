@@ -18,7 +18,16 @@ fn outlet(name: &str) -> LslOutlet {
         scope: Scope::Machine,
         ..OutletSettings::default()
     };
-    LslOutlet::open_with(mocap::stream_info(name, "armcap:test", 100.0), &settings).expect("open")
+    LslOutlet::open_with(
+        mocap::stream_info(
+            name,
+            "armcap:test",
+            100.0,
+            &[armcap::kinematics::Side::Right],
+        ),
+        &settings,
+    )
+    .expect("open")
 }
 
 fn udp_exchange(to_port: u16, request: &[u8]) -> String {
@@ -71,7 +80,7 @@ fn full_info_carries_every_channel_label() {
     s.write_all(b"LSL:fullinfo\r\n").expect("request");
     let mut xml = String::new();
     s.read_to_string(&mut xml).expect("reply, then close");
-    for ch in mocap::channels() {
+    for ch in mocap::channels(&[armcap::kinematics::Side::Right]) {
         assert!(
             xml.contains(&format!("<label>{}</label>", ch.label)),
             "{}",

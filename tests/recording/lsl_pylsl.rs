@@ -107,7 +107,12 @@ fn pylsl_resolves_reads_labels_and_receives_the_pushed_samples() {
         scope: scope(),
         ..OutletSettings::default()
     };
-    let info = mocap::stream_info(&name, "armcap:sim", 100.0);
+    let info = mocap::stream_info(
+        &name,
+        "armcap:sim",
+        100.0,
+        &[armcap::kinematics::Side::Right],
+    );
     let outlet = LslOutlet::open_with(info, &settings).expect("open the outlet");
     let tmp = tempfile::tempdir().expect("tmp");
     let mut child = spawn_inlet(&py, tmp.path(), &name);
@@ -145,7 +150,7 @@ fn check_report(r: &serde_json::Value, name: &str, pushed: &[f64]) {
     assert_eq!(r["nominal_srate"], 100.0);
     assert_eq!(r["source_id"], "armcap:sim");
     let channels = r["channels"].as_array().expect("channels");
-    let want = mocap::channels();
+    let want = mocap::channels(&[armcap::kinematics::Side::Right]);
     assert_eq!(channels.len(), want.len());
     for (got, want) in channels.iter().zip(&want) {
         assert_eq!(got["label"], want.label.as_str());

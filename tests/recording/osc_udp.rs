@@ -71,6 +71,7 @@ fn frames_and_health_arrive_as_documented() {
     let mut tx = OscSender::new(&target).expect("sender");
     let frame = OscFrame {
         t_s: 12.5,
+        side: None,
         angles_deg: [10.0, 90.0, -5.5, 45.25, 3.0],
         joints_m: [
             [0.0, 0.2, 0.0],

@@ -93,7 +93,7 @@ fn the_status_serialises_with_the_documented_keys_in_order() {
     let status = h.sim.engine.status(h.now_s);
     let mut app = armcap::app::App::new(&Config::default(), "simulator".into());
     app.refresh(&status);
-    let angles = app.angles.expect("angles on screen");
+    let angles = app.arm().angles.clone().expect("angles on screen");
     let json = status.angles.expect("angles in the status");
     assert_eq!(angles.readings[3].value_deg, json.elbow_flexion);
     assert_eq!(app.sensors.len(), 3);

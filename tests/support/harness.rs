@@ -62,7 +62,11 @@ impl Harness {
     /// Refresh the view at [`Harness::now_s`].
     pub fn refresh(&mut self) {
         self.app.refresh(&self.sim.engine.status(self.now_s));
-        self.app.truth = Some(self.sim.truth());
+        for (side, truth) in self.sim.truths() {
+            if let Some(arm) = self.app.arms.iter_mut().find(|a| a.side == side) {
+                arm.truth = Some(truth);
+            }
+        }
     }
 
     /// An operator request now.

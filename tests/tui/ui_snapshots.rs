@@ -286,7 +286,7 @@ fn a_config_that_maps_only_the_torso_says_so_and_refuses_to_calibrate() {
     let cfg = Config {
         sensors: vec![SensorConfig {
             id: 0,
-            segment: armcap::kinematics::Segment::Torso,
+            segment: armcap::kinematics::Segment::Torso.into(),
             fusion: armcap::fusion::Mode::Board,
         }],
         ..Config::default()
@@ -394,7 +394,11 @@ fn an_undefined_angle_is_explained() {
     // calibration result has left the screen.
     let hanging = |h: &Harness| {
         h.app.calibration.guided.is_none()
-            && h.app.angles.as_ref().is_some_and(|a| !a.readings[0].valid)
+            && h.app
+                .arm()
+                .angles
+                .as_ref()
+                .is_some_and(|a| !a.readings[0].valid)
     };
     let deadline = h.now_s + 60.0;
     while !hanging(&h) && h.now_s < deadline {

@@ -10,7 +10,7 @@
 use glam::DQuat;
 
 use super::{ProcessError, SensorAlias};
-use crate::kinematics::{MAX_QUAT_NORM_ERROR, Segment, quat_from_wxyz, unit_quat_from_wxyz};
+use crate::kinematics::{BodySegment, MAX_QUAT_NORM_ERROR, quat_from_wxyz, unit_quat_from_wxyz};
 use crate::recording::session::{
     RowTimes, SAMPLES_HEADER, SampleRow, SkippedRows, check_sample_row, parse_sample_row,
 };
@@ -52,8 +52,8 @@ struct UserRow {
 pub struct Row {
     /// Time, s.
     pub t_s: f64,
-    /// The segment its sensor is on.
-    pub segment: Segment,
+    /// The segment its sensor is on, as named (resolved against the body later).
+    pub segment: BodySegment,
     /// The quaternion as read, scalar-first (the engine normalises it).
     pub wxyz: [f64; 4],
     /// `gx,gy,gz`, rad/s, sensor frame, when the file has them and the row fills them.
@@ -291,15 +291,15 @@ fn own_row(row: &SampleRow, aliases: &[SensorAlias]) -> Result<Row, String> {
 }
 
 /// A segment name or an alias.
-fn segment_of(name: &str, aliases: &[SensorAlias]) -> Option<Segment> {
-    name.parse::<Segment>()
+fn segment_of(name: &str, aliases: &[SensorAlias]) -> Option<BodySegment> {
+    name.parse::<BodySegment>()
         .ok()
         .or_else(|| aliases.iter().find(|a| a.name == name).map(|a| a.segment))
 }
 
 /// A row of `segment` at `t_s` if `wxyz` is a usable rotation (the one rule,
 /// [`crate::kinematics::unit_quat_from_wxyz`]).
-fn rotation_row(t_s: f64, segment: Segment, wxyz: [f64; 4]) -> Result<Row, RowError> {
+fn rotation_row(t_s: f64, segment: BodySegment, wxyz: [f64; 4]) -> Result<Row, RowError> {
     let norm = quat_from_wxyz(wxyz).length();
     if norm < MIN_QUAT_NORM {
         return Err(RowError::Unusable(
@@ -336,7 +336,10 @@ mod tests {
         let (r, skipped) = rows(text, false).expect("rows");
         assert_eq!(r.len(), 2);
         assert_eq!(skipped.count, 0);
-        assert_eq!((r[1].segment, r[1].line), (Segment::UpperArm, 3));
+        assert_eq!(
+            (r[1].segment.to_string(), r[1].line),
+            ("upper_arm".to_string(), 3)
+        );
         assert_eq!(r[0].wxyz, [1.0, 0.0, 0.0, 0.0]);
     }
 

@@ -4,30 +4,56 @@
 //! words are `App::refresh`'s) nor do I/O.
 
 use super::{
-    AbsentStatus, AnglesStatus, AssignmentState, AssignmentStatus, CalibrationState,
-    CalibrationStatus, ElbowStatus, FaultStatus, FilterPhase, FilterStatus, GuidedStatus,
-    HeadingStatus, IdentifyStatus, IsbStatus, Keyed, LinkPhase, LinkStatus, MagFieldStatus,
-    MagStatus, PositionsStatus, RecordingStatus, SensorStatus, SetupStatus, ShoulderStatus, Status,
+    AbsentStatus, AnglesStatus, ArmCalibrationStatus, ArmStatus, AssignmentState, AssignmentStatus,
+    CalibrationState, CalibrationStatus, ElbowStatus, FaultStatus, FilterPhase, FilterStatus,
+    GuidedStatus, HeadingStatus, IdentifyStatus, IsbStatus, Keyed, LinkPhase, LinkStatus,
+    MagFieldStatus, MagStatus, PositionsStatus, RecordingStatus, SensorStatus, SetupStatus,
+    ShoulderStatus, Status,
 };
 use crate::acquisition::LinkState;
 use crate::calibration::Phase;
 use crate::engine::Engine;
 use crate::fusion::Mode;
-use crate::kinematics::{ArmState, Segment, quat_to_wxyz};
+use crate::kinematics::{ArmState, Arms, BodySegment, Side, quat_to_wxyz};
 
 impl Engine {
     /// The session at `now_s` (session time): the one value every reader reads.
     pub fn status(&self, now_s: f64) -> Status {
         let p = self.pipeline();
+        let arms = p.body().kind();
+        let both = arms == Arms::Both;
+        let first = arms.sides()[0];
+        let truth = |side: Side| {
+            self.truth_of(side)
+                .map(|(t, v)| AnglesStatus::from_values(t, v))
+        };
         Status {
             t: now_s,
             link: link_status(self.source_label(), self.link()),
             sensors: Keyed(sensor_statuses(self, now_s)),
             calibration: calibration_status(self, now_s),
-            angles: p.output().map(|o| measured_angles(now_s, &o)),
+            angles: p
+                .arm_output(first)
+                .filter(|_| !both)
+                .map(|o| measured_angles(now_s, &o)),
             filter: Keyed(filter_statuses(self, now_s)),
-            heading_correction: heading_status(self),
-            sim_angles: self.truth().map(|(t, v)| AnglesStatus::from_values(t, v)),
+            heading_correction: match both {
+                true => HeadingStatus {
+                    mode: self.config().calibration.heading_correction_mode(),
+                    elbow: None,
+                    shoulder: None,
+                },
+                false => heading_status(self, first),
+            },
+            sim_angles: truth(first).filter(|_| !both),
+            arms: both.then(|| {
+                Keyed(
+                    arms.sides()
+                        .iter()
+                        .map(|&side| (side.name().to_string(), arm_status(self, side, now_s)))
+                        .collect(),
+                )
+            }),
             recording: self.recording().map(|(dir, st)| RecordingStatus {
                 dir: dir.display().to_string(),
                 written: st.written,
@@ -42,6 +68,29 @@ impl Engine {
                 .map(ToString::to_string)
                 .collect(),
         }
+    }
+}
+
+/// One arm of a body with both arms.
+fn arm_status(e: &Engine, side: Side, now_s: f64) -> ArmStatus {
+    let cal = e
+        .calibration()
+        .and_then(|c| c.calibration.arm(side).cloned());
+    ArmStatus {
+        side,
+        angles: e
+            .pipeline()
+            .arm_output(side)
+            .map(|o| measured_angles(now_s, &o)),
+        sim_angles: e
+            .truth_of(side)
+            .map(|(t, v)| AnglesStatus::from_values(t, v)),
+        heading_correction: heading_status(e, side),
+        calibration: cal.map(|c| ArmCalibrationStatus {
+            quality: c.quality.summary(),
+            warnings: c.quality.warnings.clone(),
+            headings_unobservable: c.quality.heading_unobservable,
+        }),
     }
 }
 
@@ -74,14 +123,14 @@ fn link_status(source: &str, l: Option<&crate::acquisition::LinkSnapshot>) -> Li
 /// Every sensor the health tracker knows (the mapped ones are always known), in id order.
 fn sensor_statuses(e: &Engine, now_s: f64) -> Vec<(String, SensorStatus)> {
     let p = e.pipeline();
-    let mapped: std::collections::BTreeMap<u8, Segment> = p.sensors().collect();
+    let mapped: std::collections::BTreeMap<u8, BodySegment> = p.sensors().collect();
     e.health()
         .snapshot(now_s)
         .sensors
         .iter()
         .map(|h| {
             let segment = mapped.get(&h.id).copied();
-            let key = segment.map_or_else(|| format!("sensor{}", h.id), |s| s.name().to_string());
+            let key = segment.map_or_else(|| format!("sensor{}", h.id), |s| s.to_string());
             let status = SensorStatus {
                 id: h.id,
                 segment,
@@ -113,25 +162,27 @@ fn calibration_status(engine: &Engine, now_s: f64) -> CalibrationStatus {
         (false, Some(_)) => CalibrationState::Calibrated,
         (false, None) => CalibrationState::None,
     };
-    let q = current.as_ref().map(|c| &c.calibration.quality);
+    let cal = current.as_ref().map(|c| c.calibration);
+    let warnings = cal.map(crate::calibration::Calibration::warnings);
     let cfg = engine.config();
     let since = cals.finished_at_s().map(|t| now_s - t);
     CalibrationStatus {
         state,
-        side: cfg.body.side,
+        side: cfg.body.arms(),
         heading: cfg.calibration.heading,
-        kind: q.map(|q| q.method),
+        kind: cal.map(crate::calibration::Calibration::method),
         age_s: current.as_ref().map(|c| now_s - c.at_s),
-        quality: q.map(|q| q.summary()),
-        warning: q.and_then(|q| q.warnings.first().cloned()),
+        quality: cal.map(crate::calibration::Calibration::summary),
+        warning: warnings.as_ref().and_then(|w| w.first().cloned()),
         prompt: phase.prompt().or_else(|| {
             engine
                 .mag_capture()
                 .map(|_| "turn each sensor slowly in all directions".to_string())
         }),
-        solve_warnings: q.map(|q| q.warnings.clone()).unwrap_or_default(),
+        solve_warnings: warnings.unwrap_or_default(),
         made_at_s: current.as_ref().map(|c| c.at_s),
-        headings_unobservable: q.is_some_and(|q| q.heading_unobservable),
+        headings_unobservable: cal
+            .is_some_and(crate::calibration::Calibration::heading_unobservable),
         guided: guided_status(&phase, cals.countdown_s(), since),
         magnetometer: engine.mag_capture().map(|cap| MagStatus {
             elapsed_s: cap.elapsed_s(now_s),
@@ -159,9 +210,9 @@ fn guided_status(phase: &Phase, countdown_s: f64, since_s: Option<f64>) -> Optio
             progress: *progress,
             rejection: rejection.as_ref().map(ToString::to_string),
         }),
-        Phase::Done(q) => Some(GuidedStatus::Done {
-            summary: q.summary(),
-            warnings: q.warnings.clone(),
+        Phase::Done(c) => Some(GuidedStatus::Done {
+            summary: c.summary(),
+            warnings: c.warnings(),
             since_s,
         }),
         Phase::Failed(why) => Some(GuidedStatus::Failed {
@@ -223,13 +274,13 @@ fn filter_statuses(e: &Engine, now_s: f64) -> Vec<(String, FilterStatus)> {
                     acquiring: s.mag_ref_norm_ut <= 0.0,
                 });
             }
-            Some((seg.name().to_string(), r))
+            Some((seg.to_string(), r))
         })
         .collect()
 }
 
 /// The board's own filter state for the sensor on `segment` (settling, ok, error code).
-fn board_phase(e: &Engine, segment: Segment, now_s: f64) -> FilterPhase {
+fn board_phase(e: &Engine, segment: BodySegment, now_s: f64) -> FilterPhase {
     let Some((id, _)) = e.pipeline().sensors().find(|(_, s)| *s == segment) else {
         return FilterPhase::Absent;
     };
@@ -244,11 +295,17 @@ fn board_phase(e: &Engine, segment: Segment, now_s: f64) -> FilterPhase {
     }
 }
 
-fn heading_status(engine: &Engine) -> HeadingStatus {
-    let st = engine.pipeline().heading_correction_status();
+/// The heading correction of the arm on `side`.
+fn heading_status(engine: &Engine, side: Side) -> HeadingStatus {
+    let st = engine.pipeline().heading_correction_status(side);
     let unobservable = engine
         .calibration()
-        .is_some_and(|c| c.calibration.quality.heading_unobservable);
+        .and_then(|c| {
+            c.calibration
+                .arm(side)
+                .map(|a| a.quality.heading_unobservable)
+        })
+        .unwrap_or(false);
     let on = st.mode == crate::heading::HeadingCorrection::Elbow;
     HeadingStatus {
         mode: st.mode,
@@ -286,9 +343,14 @@ fn setup_status(engine: &Engine, now_s: f64) -> SetupStatus {
     });
     let cals = engine.calibrations();
     let fault = cals.setup_fault_at_s().and_then(|at| {
-        let q = &cals.current()?.calibration.quality;
+        let cal = cals.current()?.calibration;
+        let (side, fault) = *cal.suspected().first()?;
+        let message = match cal.kind() {
+            Arms::Both => format!("{side} arm: {}", fault.message()),
+            _ => fault.message(),
+        };
         Some(FaultStatus {
-            message: q.suspected.first()?.message(),
+            message,
             age_s: now_s - at,
         })
     });
@@ -321,10 +383,11 @@ fn assignment_status(phase: crate::setup::AssignmentPhase) -> AssignmentStatus {
             measuring,
             progress,
             rates,
+            ..
         } => AssignmentStatus {
             state: AssignmentState::Running,
             step: Some(segment),
-            message: Some(crate::setup::assign::instruction(segment).to_string()),
+            message: Some(crate::setup::assign::instruction(segment)),
             step_index: Some(step),
             measuring,
             progress,

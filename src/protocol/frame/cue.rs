@@ -2,7 +2,8 @@
 //!
 //! Owns its wire encoding only (payload u8: 0 = none, 1 = T-pose, 2 = N-pose, 3 = rotate the
 //! sensors in all directions, 4 = move the upper arm, 5 = move the forearm, 6 = lean the
-//! torso). The simulated subject follows it; the armcap firmware ignores it
+//! torso, 7 = move the left upper arm, 8 = move the left forearm; with both arms tracked 4 and
+//! 5 are the right arm's). The simulated subject follows it; the armcap firmware ignores it
 //! (it may show it on an LED). What a cue means is [`crate::calibration::Cue`]'s.
 
 use super::{cobs_decode, crc16_ccitt_false, encode_frame, msg};
@@ -23,6 +24,8 @@ pub fn encode_cue(cue: Option<Cue>, out: &mut Vec<u8>) {
         Some(Cue::MoveUpperArm) => 4,
         Some(Cue::MoveForearm) => 5,
         Some(Cue::LeanTorso) => 6,
+        Some(Cue::MoveLeftUpperArm) => 7,
+        Some(Cue::MoveLeftForearm) => 8,
     };
     encode_frame(msg::CUE, 0, &[code], out);
 }
@@ -45,6 +48,8 @@ pub fn decode_cues(bytes: &[u8]) -> Vec<Option<Cue>> {
                 4 => Some(Cue::MoveUpperArm),
                 5 => Some(Cue::MoveForearm),
                 6 => Some(Cue::LeanTorso),
+                7 => Some(Cue::MoveLeftUpperArm),
+                8 => Some(Cue::MoveLeftForearm),
                 _ => None,
             })
         })
@@ -66,6 +71,8 @@ mod tests {
             Cue::MoveUpperArm,
             Cue::MoveForearm,
             Cue::LeanTorso,
+            Cue::MoveLeftUpperArm,
+            Cue::MoveLeftForearm,
         ];
         for c in moves {
             encode_cue(Some(c), &mut bytes);
@@ -74,6 +81,6 @@ mod tests {
         want.extend(moves.map(Some));
         assert_eq!(decode_cues(&bytes), want);
         bytes[3] ^= 0x40;
-        assert_eq!(decode_cues(&bytes).len(), 6, "the damaged frame is dropped");
+        assert_eq!(decode_cues(&bytes).len(), 8, "the damaged frame is dropped");
     }
 }

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 
 use super::FORMAT_VERSION;
 use crate::calibration::HeadingMode;
-use crate::kinematics::{Segment, Side};
+use crate::kinematics::{Arms, BodySegment, Side};
 use crate::protocol::{DeviceInfo, Protocol};
 
 /// What `meta.json` holds: enough to interpret and replay the session on its own.
@@ -31,12 +31,19 @@ pub struct SessionMeta {
     /// The device's HELLO: the one received before the recording started, else the first one
     /// in it (the writer updates this file when it arrives).
     pub device: Option<DeviceInfo>,
-    /// Sensor id → segment.
-    pub sensors: BTreeMap<u8, Segment>,
-    /// Segment lengths L1..L4 (sternum→neck, neck→shoulder, upper arm, forearm), metres.
+    /// Sensor id → segment (`upper_arm`, or with both arms `upper_arm_left`, …).
+    pub sensors: BTreeMap<u8, BodySegment>,
+    /// Segment lengths L1..L4 (sternum→neck, neck→shoulder, upper arm, forearm), metres: the
+    /// one arm's, or with both arms the right arm's.
     pub segment_lengths_m: [f64; 4],
-    /// Arm side, `right` or `left`.
+    /// With both arms, the left arm's lengths L1..L4, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segment_lengths_left_m: Option<[f64; 4]>,
+    /// Arm side, `right` or `left` (with both arms: `right`, and `arms` says both).
     pub side: Side,
+    /// `both` when both arms were tracked; absent for one arm (`side` is that arm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arms: Option<Arms>,
     /// Heading mode, `shared` or `independent`.
     pub heading: HeadingMode,
     /// The full configuration in effect, as TOML text.
@@ -55,7 +62,11 @@ impl SessionMeta {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs_f64())
             .unwrap_or(0.0);
-        let sensors = defaults.sensors.iter().map(|s| (s.id, s.segment)).collect();
+        let sensors = defaults
+            .sensor_map()
+            .into_iter()
+            .map(|(id, s, _)| (id, s))
+            .collect();
         SessionMeta {
             format_version: FORMAT_VERSION,
             armcap_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -67,7 +78,9 @@ impl SessionMeta {
             device: None,
             sensors,
             segment_lengths_m: defaults.body.segments_m,
+            segment_lengths_left_m: None,
             side: defaults.body.side,
+            arms: None,
             heading: defaults.calibration.heading,
             config_toml: String::new(),
             subject: None,
@@ -78,7 +91,15 @@ impl SessionMeta {
     pub fn sensor_name(&self, id: u8) -> String {
         self.sensors
             .get(&id)
-            .map_or_else(|| id.to_string(), |s| s.name().to_string())
+            .map_or_else(|| id.to_string(), ToString::to_string)
+    }
+
+    /// Which arms the session tracked.
+    pub fn arms(&self) -> Arms {
+        match self.arms {
+            Some(Arms::Both) => Arms::Both,
+            _ => Arms::one(self.side),
+        }
     }
 }
 
