@@ -283,18 +283,35 @@ impl Config {
         c
     }
 
-    /// Track `arms`. The built-in sensor map follows (ids 0–2 for one arm, 0–4 for both); a
-    /// map of one's own is kept.
+    /// Track `arms`. The sensor map follows: from one arm to both, the built-in map becomes
+    /// the five-sensor one (a map of one's own is kept, and must then name sides); from both
+    /// arms to one, the torso and that arm's sensors stay (named without a side, with that
+    /// arm's lengths) and the other arm's are dropped.
     pub fn set_arms(&mut self, arms: Arms) {
-        let default_map = [Arms::Right, Arms::Both]
-            .iter()
-            .any(|a| self.sensors == Config::default_sensors(*a));
+        let was = self.body.arms();
+        let default_map = self.sensors == Config::default_sensors(was);
+        if was == Arms::Both && arms != Arms::Both {
+            // The one arm's lengths are `segments_m`.
+            if arms == Arms::Left {
+                self.body.segments_m = self.body.left_lengths_m();
+            }
+            self.body.segments_left_m = None;
+        }
         if let Some(side) = arms.single() {
             self.body.side = side;
         }
         self.body.arms = (arms == Arms::Both).then_some(Arms::Both);
-        if default_map {
-            self.sensors = Config::default_sensors(arms);
+        match (was, arms.single()) {
+            (Arms::Both, Some(side)) => {
+                self.sensors.retain(|s| s.segment.belongs_to(side));
+                for s in &mut self.sensors {
+                    s.segment = BodySegment::unsided(s.segment.segment);
+                }
+            }
+            (Arms::Right | Arms::Left, None) if default_map => {
+                self.sensors = Config::default_sensors(Arms::Both);
+            }
+            _ => {}
         }
     }
 

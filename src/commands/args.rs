@@ -30,9 +30,13 @@ pub struct SourceArgs {
     /// Heading mode: shared or independent.
     #[arg(long, value_enum)]
     pub heading: Option<crate::calibration::HeadingMode>,
-    /// Instrumented arm: right or left.
-    #[arg(long, value_enum)]
+    /// Instrumented arm: right or left (one arm; the same as --arms right|left).
+    #[arg(long, value_enum, conflicts_with = "arms")]
     pub side: Option<crate::kinematics::Side>,
+    /// Instrumented arms: right, left or both (five sensors: torso, then each arm's upper arm
+    /// and forearm).
+    #[arg(long, value_enum)]
+    pub arms: Option<crate::kinematics::Arms>,
     /// Stream every output frame (angles, positions, segment quaternions) and health as OSC
     /// over UDP.
     #[arg(long, value_name = "HOST:PORT")]
@@ -56,8 +60,11 @@ pub struct SourceArgs {
     /// forearm); leave one empty to keep it, e.g. `,,0.31,`.
     #[arg(long, value_name = "L1,L2,L3,L4", value_parser = crate::cli::values::segment_overrides)]
     pub segments: Option<[Option<f64>; 4]>,
+    /// With --arms both: the left arm's lengths (default: as the right's, --segments).
+    #[arg(long, value_name = "L1,L2,L3,L4", value_parser = crate::cli::values::segment_overrides)]
+    pub segments_left: Option<[Option<f64>; 4]>,
     /// Body height, 0.5..2.5 m: segment lengths from anthropometric proportions (Winter; see
-    /// docs/CONVENTIONS.md); `--segments` overrides single ones.
+    /// docs/CONVENTIONS.md), both arms; `--segments` overrides single ones.
     #[arg(long, value_name = "METRES", value_parser = crate::cli::values::height_m)]
     pub height: Option<f64>,
 }
@@ -76,10 +83,12 @@ impl SourceArgs {
     pub fn overrides(&self) -> config::Overrides {
         config::Overrides {
             side: self.side,
+            arms: self.arms,
             heading: self.heading,
             heading_correction: self.heading_correction,
             height_m: self.height,
             segments_m: self.segments,
+            segments_left_m: self.segments_left,
             ..config::Overrides::default()
         }
     }
@@ -95,12 +104,14 @@ impl SourceArgs {
             duration: self.duration.or(fallback.duration),
             heading: self.heading.or(fallback.heading),
             side: self.side.or(fallback.side),
+            arms: self.arms.or(fallback.arms),
             osc: self.osc.or(fallback.osc),
             lsl: self.lsl || fallback.lsl,
             heading_correction: self.heading_correction.or(fallback.heading_correction),
             calibrate: self.calibrate.or(fallback.calibrate),
             subject: self.subject.or(fallback.subject),
             segments: self.segments.or(fallback.segments),
+            segments_left: self.segments_left.or(fallback.segments_left),
             height: self.height.or(fallback.height),
         }
     }
@@ -112,6 +123,7 @@ impl SourceArgs {
         let c = self.side.is_some() || self.osc.is_some() || self.calibrate.is_some() || self.lsl;
         let c = c || self.heading_correction.is_some();
         let d = self.subject.is_some() || self.segments.is_some() || self.height.is_some();
+        let d = d || self.arms.is_some() || self.segments_left.is_some();
         a || b || c || d
     }
 }

@@ -72,8 +72,13 @@ pub struct ProcessArgs {
     pub subject: Option<String>,
     /// Which arm carries the sensors.
     /// Default: the session's (a session directory, or a CSV in one), else the configuration's.
-    #[arg(long, value_name = "right|left")]
+    #[arg(long, value_name = "right|left", conflicts_with = "arms")]
     pub side: Option<Side>,
+    /// Instrumented arms of a CSV input: right, left or both (sensor names `upper_arm_right`,
+    /// …, or the ids of a five-entry [[sensor]] map). A session directory says its own (take one
+    /// arm of it with --side).
+    #[arg(long, value_enum)]
+    pub arms: Option<Arms>,
     /// Torso sensor axis pointing anterior when worn: +x, -x, +y, -y, +z or -z (default +z,
     /// or the session's).
     #[arg(long, value_name = "AXIS", allow_hyphen_values = true)]
@@ -246,12 +251,14 @@ fn csv_options(args: &ProcessArgs) -> anyhow::Result<ProcessOptions> {
     }
     crate::config::Overrides {
         side: args.side,
+        arms: args.arms,
         heading: args.heading,
         heading_correction: args.heading_correction,
         height_m: args.height,
         segments_m: args.segments,
         torso_forward: args.torso_forward,
         stillness_deg: args.stillness_deg,
+        ..crate::config::Overrides::default()
     }
     .apply(&mut cfg);
     crate::config::validate(&cfg)
@@ -327,6 +334,12 @@ fn run_session(args: &ProcessArgs) -> anyhow::Result<()> {
     use crate::engine::export::{ExportOptions, Format, export_session};
     if !args.sensor.is_empty() {
         anyhow::bail!("--sensor renames a CSV's sensors; a session directory maps its own");
+    }
+    if args.arms.is_some() {
+        anyhow::bail!(
+            "--arms says which arms a CSV holds; a session directory says its own (take one arm \
+             of a two-arm session with --side right or --side left)"
+        );
     }
     if let Some(c) = &args.config {
         anyhow::bail!(

@@ -87,12 +87,54 @@ pub(super) fn invalid(
 /// Parse one file's text into a validated [`Config`] (defaults for what it omits).
 pub fn parse(path: &Path, raw: &str) -> Result<Config, ConfigError> {
     let de = toml::de::Deserializer::parse(raw).map_err(|e| toml_error(path, raw, "", &e))?;
-    let cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {
+    let mut cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {
         let key = e.path().to_string();
         toml_error(path, raw, &key, e.inner())
     })?;
+    let table: toml::Table = toml::from_str(raw).map_err(|e| toml_error(path, raw, "", &e))?;
+    settle_arms(&mut cfg, &table).map_err(|(key, msg)| invalid(path, raw, &key, msg))?;
     validate(&cfg).map_err(|(key, msg)| invalid(path, raw, &key, msg))?;
     Ok(cfg)
+}
+
+/// `[body] arms` against `[body] side` and the sensor map, as the file wrote them: a one-arm
+/// `arms` is that side (a `side` that says otherwise is refused); both arms have no one side,
+/// and without a `[[sensor]]` list take the five-sensor map.
+fn settle_arms(cfg: &mut Config, table: &toml::Table) -> Result<(), (String, String)> {
+    use crate::kinematics::Arms;
+    let body = table.get("body").and_then(toml::Value::as_table);
+    let side_given = body.is_some_and(|b| b.contains_key("side"));
+    match cfg.body.arms {
+        Some(Arms::Both) => {
+            if side_given {
+                return Err((
+                    "body.side".into(),
+                    "with arms = \"both\" there is no one side: drop body.side (each [[sensor]] \
+                     names its arm, upper_arm_right, …)"
+                        .into(),
+                ));
+            }
+            if !table.contains_key("sensor") {
+                cfg.sensors = Config::default_sensors(Arms::Both);
+            }
+        }
+        Some(one) => {
+            let side = one.single().unwrap_or_default();
+            if side_given && cfg.body.side != side {
+                return Err((
+                    "body.arms".into(),
+                    format!(
+                        "arms = \"{one}\" but side = \"{}\": give one of them",
+                        cfg.body.side
+                    ),
+                ));
+            }
+            cfg.body.side = side;
+            cfg.body.arms = None;
+        }
+        None => {}
+    }
+    Ok(())
 }
 
 fn toml_error(path: &Path, raw: &str, key: &str, e: &toml::de::Error) -> ConfigError {
@@ -344,6 +386,58 @@ mod tests {
         );
         let c = load_layered(&[b, a]).expect("load");
         assert_eq!(c.source.kind, SourceKind::Serial);
+    }
+
+    #[test]
+    fn arms_settle_against_side_and_the_sensor_map() {
+        use crate::kinematics::{Arms, BodySegment};
+        let p = |raw: &str| parse(Path::new("t.toml"), raw);
+        // Both arms without a map: the five-sensor one.
+        let c = p("[body]\narms = \"both\"\n").expect("both");
+        assert_eq!(c.body.arms(), Arms::Both);
+        assert_eq!(c.sensors, Config::default_sensors(Arms::Both));
+        assert_eq!(c.sensors[4].segment.to_string(), "forearm_left");
+        // A one-arm `arms` is the side; a side that disagrees is refused at its line.
+        let c = p("[body]\narms = \"left\"\n").expect("left");
+        assert_eq!((c.body.side, c.body.arms()), (Side::Left, Arms::Left));
+        let e = err("[body]\nside = \"right\"\narms = \"left\"\n");
+        assert!(e.starts_with("t.toml:3: body.arms"), "{e}");
+        let e = err("[body]\nside = \"left\"\narms = \"both\"\n");
+        assert!(e.starts_with("t.toml:2: body.side"), "{e}");
+        // Both arms need sided names; one arm takes its own side's names.
+        let e = err(
+            "[body]\narms = \"both\"\n[[sensor]]\nid = 0\nsegment = \"torso\"\n\
+                     [[sensor]]\nid = 1\nsegment = \"upper_arm\"\n",
+        );
+        assert!(
+            e.contains("sensor[1].segment") && e.contains("upper_arm_right or"),
+            "{e}"
+        );
+        let e = err("[[sensor]]\nid = 1\nsegment = \"upper_arm_left\"\n");
+        assert!(e.contains("arms = right"), "{e}");
+        let c = p("[body]\nside = \"left\"\n[[sensor]]\nid = 4\nsegment = \"forearm_left\"\n")
+            .expect("a sided name of the one arm");
+        assert_eq!(
+            c.sensor_map()[0].1,
+            BodySegment::unsided(crate::kinematics::Segment::Forearm)
+        );
+        let e = err(
+            "[body]\narms = \"both\"\n[[sensor]]\nid = 1\nsegment = \"forearm_left\"\n\
+                     [[sensor]]\nid = 2\nsegment = \"forearm_left\"\n",
+        );
+        assert!(e.contains("mapped twice"), "{e}");
+        // The left arm's lengths: both arms only, the torso's L1.
+        let e = err("[body]\nsegments_left_m = [0.2, 0.18, 0.3, 0.25]\n");
+        assert!(e.contains("need both arms"), "{e}");
+        let e = err("[body]\narms = \"both\"\nsegments_left_m = [0.3, 0.18, 0.3, 0.25]\n");
+        assert!(e.contains("L1 (sternum to neck)"), "{e}");
+        let c = p("[body]\narms = \"both\"\nsegments_left_m = [0.2, 0.17, 0.28, 0.24]\n")
+            .expect("left lengths");
+        assert_eq!(c.body().arm(Side::Left).map(|a| a.lengths.l3_m), Some(0.28));
+        assert_eq!(
+            c.body().arm(Side::Right).map(|a| a.lengths.l3_m),
+            Some(0.30)
+        );
     }
 
     #[test]

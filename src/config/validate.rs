@@ -35,6 +35,8 @@ fn validate_source_and_sensors(c: &Config) -> Result<(), (String, String)> {
         "1200 baud erases an Arduino Due's flash; refused",
     )?;
     check(c.source.baud >= 300, "source.baud", "must be at least 300")?;
+    let arms = c.body.arms();
+    let mut seen = Vec::with_capacity(c.sensors.len());
     for (i, s) in c.sensors.iter().enumerate() {
         let key = format!("sensor[{i}].segment");
         if c.sensors[..i].iter().any(|o| o.id == s.id) {
@@ -43,9 +45,11 @@ fn validate_source_and_sensors(c: &Config) -> Result<(), (String, String)> {
                 format!("sensor id {} is mapped twice", s.id),
             ));
         }
-        if c.sensors[..i].iter().any(|o| o.segment == s.segment) {
+        let segment = s.segment.resolve(arms).map_err(|why| (key.clone(), why))?;
+        if seen.contains(&segment) {
             return Err((key, format!("segment {} is mapped twice", s.segment)));
         }
+        seen.push(segment);
     }
     Ok(())
 }
@@ -57,6 +61,26 @@ fn validate_body_and_calibration(c: &Config) -> Result<(), (String, String)> {
             l.is_finite() && *l > 0.0 && *l < 2.0,
             "body.segments_m",
             &format!("L{} must be in (0, 2) m", i + 1),
+        )?;
+    }
+    if let Some(left) = c.body.segments_left_m {
+        let key = "body.segments_left_m";
+        check(
+            c.body.arms() == crate::kinematics::Arms::Both,
+            key,
+            "the left arm's lengths need both arms (arms = \"both\"); one arm's are segments_m",
+        )?;
+        for (i, l) in left.iter().enumerate() {
+            check(
+                l.is_finite() && *l > 0.0 && *l < 2.0,
+                key,
+                &format!("L{} must be in (0, 2) m", i + 1),
+            )?;
+        }
+        check(
+            left[0] == c.body.segments_m[0],
+            key,
+            "L1 (sternum to neck) is the torso's, shared by both arms: give it as in segments_m",
         )?;
     }
     check(

@@ -65,10 +65,10 @@ impl ExportOptions {
             side: self.side,
             heading: self.heading,
             heading_correction: self.heading_correction,
-            height_m: None,
             segments_m: self.segments_m.map(|l| l.map(Some)),
             torso_forward: self.torso_forward,
             stillness_deg: self.stillness_deg,
+            ..crate::config::Overrides::default()
         }
     }
 }
