@@ -347,6 +347,18 @@ fn monitor_calibration_probe(prefix: &'static [&'static str], flag: &str) -> Res
                 "side",
             )
         }
+        "arms" => {
+            let v = report_with(prefix, &["--arms", "both"])?;
+            differ(
+                &v["calibration"]["side"],
+                &default_report(prefix)?["calibration"]["side"],
+                "arms",
+            )?;
+            let n = v["sensors"].as_object().map_or(0, serde_json::Map::len);
+            (n == 5)
+                .then_some(())
+                .ok_or(format!("{n} sensors with --arms both"))
+        }
         "calibrate" => {
             let v = report_with(prefix, &["--calibrate", "guided"])?;
             differ(
@@ -423,6 +435,20 @@ fn monitor_subject_probe(prefix: &'static [&'static str], flag: &str) -> Result<
             profile_lengths(prefix, &[])?,
             "segment lengths",
         ),
+        "segments_left" => {
+            let left = |extra: &[&str]| -> Result<toml::Value, String> {
+                let name = subject_name();
+                let mut a = vec!["--subject", name.as_str(), "--arms", "both"];
+                a.extend(extra);
+                ok(&headless(prefix, &a))?;
+                Ok(profile(&name)?["segments_left_m"].clone())
+            };
+            differ(
+                left(&["--segments-left", ",,0.31,"])?,
+                left(&["--height", "1.6"])?,
+                "the left arm's lengths",
+            )
+        }
         other => Err(format!("no probe for monitor flag {other}")),
     }
 }
@@ -504,6 +530,11 @@ fn record_calibration_probe(flag: &str) -> Result<(), String> {
             ok(&o)?;
             differ(meta(&dir)?["side"].clone(), Value::from("right"), "side")
         }
+        "arms" => {
+            let (o, dir) = record(&["--arms", "both"]);
+            ok(&o)?;
+            differ(meta(&dir)?["arms"].clone(), Value::Null, "arms")
+        }
         "heading_correction" => {
             let (o, dir) = record(&["--heading-correction", "off"]);
             ok(&o)?;
@@ -558,6 +589,17 @@ fn record_stream_probe(flag: &str) -> Result<(), String> {
 /// Probes `record`'s subject and body flags; the last group: any other flag has no probe.
 fn record_subject_probe(flag: &str) -> Result<(), String> {
     match flag {
+        "segments_left" => {
+            let (o, dir) = record(&["--arms", "both", "--segments-left", ",,0.31,"]);
+            ok(&o)?;
+            let (o2, dir2) = record(&["--arms", "both"]);
+            ok(&o2)?;
+            differ(
+                meta(&dir)?["segment_lengths_left_m"].clone(),
+                meta(&dir2)?["segment_lengths_left_m"].clone(),
+                "the left arm's lengths",
+            )
+        }
         "height" | "segments" => {
             let value = if flag == "height" { "1.5" } else { "0.31,,," };
             let (o, dir) = record(&[&format!("--{flag}"), value]);
@@ -737,6 +779,7 @@ fn process_body_probe(flag: &str) -> Result<(), String> {
             csv_changes(&["--subject", &name])
         }
         "side" => csv_changes(&["--side", "left"]),
+        "arms" => csv_changes(&["--arms", "left"]),
         other => process_fusion_probe(other),
     }
 }
