@@ -3,25 +3,36 @@
 //!
 //! Owns the sensor model (arbitrary mountings, per-sensor heading offsets and DMP-like heading
 //! drift, noise, Q14 quantisation, raw gyro/accel/mag), the elbow's joint axes, and optional
-//! fault injection. Produces bytes only: the
+//! fault injection. The body has a geometry ([`body`]): each accelerometer reads the specific
+//! force of its own sensor's position (linear acceleration minus gravity, in the sensor frame),
+//! the trunk turning about a centre low in the spine; optionally the skin moves each arm sensor
+//! against its bone and the shoulder centre moves with the scapula ([`tissue`]; both off by
+//! default). Produces bytes only: the
 //! bytes go through the same decoder as a real board's. Must not touch I/O or the UI; time is
 //! injected by the caller. Ground truth is available through [`Simulator::truth_at`].
 
+pub mod body;
 pub mod drift;
 pub mod motion;
 pub mod rng;
 pub mod source;
+pub mod tissue;
 pub mod varied;
 
 use glam::{DMat3, DQuat, DVec3};
 
 pub use crate::calibration::Cue;
+use crate::kinematics::rotation_angle;
 use crate::protocol::frame::{self, RawSampleFrame};
 use crate::protocol::{DeviceInfo, DeviceStatus, SampleFlags, SensorInfo, SensorStatus};
+use body::Subject;
+pub use body::{BodyPose, SimBody};
 use drift::HeadingDrift;
 pub use motion::{ArmAngles, ElbowAxes};
 use rng::Rng;
 pub use source::{SimConnector, SimProbe};
+use tissue::Wobble;
+pub use tissue::{Scapula, SoftTissue};
 use varied::VariedScript;
 
 /// Earth magnetic field used for the raw magnetometer, µT, ENU (|B| ≈ 49 µT, dip ≈ 66°).
@@ -32,6 +43,11 @@ const GRAVITY_MPS2: f64 = 9.80665;
 const HELLO_PERIOD_S: f64 = 5.0;
 /// Interval between STATUS frames, s.
 const STATUS_PERIOD_S: f64 = 1.0;
+/// Half-step of the central differences that give the raw gyro (orientation) and accelerometer
+/// (position, second difference) from the pose, s.
+const DIFFERENCE_STEP_S: f64 = 1e-3;
+/// Half-step of the central difference that gives the bones' angular speed for the wobble, s.
+const SPEED_STEP_S: f64 = 5e-3;
 
 /// Faults the simulator can inject, as probabilities per emitted frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -100,6 +116,12 @@ pub struct SimSettings {
     pub sensor_ids: [u8; 3],
     /// Injected faults.
     pub faults: Faults,
+    /// Body geometry: segment lengths, where the sensors sit, the trunk's centre of rotation.
+    pub body: SimBody,
+    /// Soft-tissue artefact of the arm sensors (off by default: a rigid skin).
+    pub soft_tissue: SoftTissue,
+    /// Scapulohumeral rhythm of the shoulder centre (off by default: fixed in the torso).
+    pub scapula: Scapula,
 }
 
 impl Default for SimSettings {
@@ -119,6 +141,9 @@ impl Default for SimSettings {
             elbow_pronation_axis_tilt_deg: [0.0; 2],
             sensor_ids: [0, 1, 2],
             faults: Faults::default(),
+            body: SimBody::DEFAULT,
+            soft_tissue: SoftTissue::NONE,
+            scapula: Scapula::default(),
         }
     }
 }
@@ -227,6 +252,7 @@ pub struct Simulator {
     drift: HeadingDrift,
     varied: Option<VariedScript>,
     elbow: ElbowAxes,
+    subject: Subject,
 }
 
 /// Body frame (X anterior, Y up, Z right) → ENU earth frame of a subject facing north.
@@ -303,6 +329,13 @@ impl Simulator {
         let varied =
             (settings.motion == SimMotion::Varied).then(|| VariedScript::new(settings.seed));
         let elbow = elbow_axes(&settings);
+        let tissue = settings.soft_tissue.sanitised();
+        let subject = Subject {
+            body: settings.body.sanitised(),
+            tissue,
+            scapula: settings.scapula.sanitised(),
+            wobble: Wobble::new(settings.seed, tissue.wobble_hz),
+        };
         Simulator {
             settings: SimSettings {
                 rate_hz: rate,
@@ -319,12 +352,21 @@ impl Simulator {
             drift,
             varied,
             elbow,
+            subject,
         }
     }
 
     /// The elbow's joint axes (right-arm sense; the left arm mirrors them).
     pub fn elbow_axes(&self) -> ElbowAxes {
         self.elbow
+    }
+
+    /// The true mounting of sensor `index` (sensor → its segment frame), which calibration
+    /// estimates; identity for an index out of range.
+    pub fn true_mounting(&self, index: usize) -> DQuat {
+        self.sensors
+            .get(index)
+            .map_or(DQuat::IDENTITY, |s| s.mounting)
     }
 
     /// Heading of sensor `index`'s earth frame at `t_s` relative to t = 0, rad (the drift,
@@ -415,13 +457,46 @@ impl Simulator {
         Truth { angles, segments }
     }
 
-    /// Sensor `index`'s true orientation (sensor → its own earth frame, z up) at `t_s`, and
-    /// the same in the shared ENU frame (what a 9-axis filter would report).
-    fn sensor_orientation(&self, index: usize, t_s: f64) -> (DQuat, DQuat) {
+    /// The body at `t_s` (following any cues given so far): bones, the skin under each sensor,
+    /// sensor positions and joint centres, in the simulation's world frame (the body frame at
+    /// the T-pose, m). The bones are [`Simulator::truth_at`]'s segments.
+    pub fn body_pose_at(&self, t_s: f64) -> BodyPose {
+        let bones_at = |t: f64| {
+            let (torso, angles) = self.pose_before(t, self.cues.len());
+            (
+                motion::segments_with_elbow(torso, &angles, &self.elbow),
+                angles,
+            )
+        };
+        let (bones, angles) = bones_at(t_s);
+        let speed = if self.subject.tissue.wobble_deg == 0.0 {
+            [0.0; 2]
+        } else {
+            let (a, b) = (
+                bones_at(t_s - SPEED_STEP_S).0,
+                bones_at(t_s + SPEED_STEP_S).0,
+            );
+            [1, 2].map(|i| rotation_angle(a[i], b[i]) / (2.0 * SPEED_STEP_S))
+        };
+        let pose = self.subject.pose(t_s, bones, &angles, speed);
+        if self.settings.left {
+            pose.mirrored()
+        } else {
+            pose
+        }
+    }
+
+    /// The simulation's world frame (body frame at the T-pose) → the shared ENU frame.
+    fn enu_from_world(&self) -> DQuat {
+        DQuat::from_rotation_z(-self.settings.facing_deg.to_radians()) * body_to_enu()
+    }
+
+    /// Sensor `index`'s true orientation (sensor → its own earth frame, z up) at `t_s` in
+    /// `pose`, and the same in the shared ENU frame (what a 9-axis filter would report).
+    fn sensor_orientation(&self, index: usize, t_s: f64, pose: &BodyPose) -> (DQuat, DQuat) {
         let s = &self.sensors[index];
-        let g = self.truth_at(t_s).segments[index];
-        let facing = DQuat::from_rotation_z(-self.settings.facing_deg.to_radians());
-        let mut enu = facing * body_to_enu() * g * s.mounting;
+        let g = pose.skins[index];
+        let mut enu = self.enu_from_world() * g * s.mounting;
         let rotating = self
             .cues
             .iter()
@@ -529,13 +604,21 @@ impl Simulator {
         (q * DQuat::from_scaled_axis(n)).normalize()
     }
 
-    fn raw_fields(&mut self, idx: usize, t_s: f64, f: &mut RawSampleFrame) {
-        const H: f64 = 1e-3;
-        let (_, q0) = self.sensor_orientation(idx, t_s - H);
-        let (_, q1) = self.sensor_orientation(idx, t_s + H);
-        let (_, q) = self.sensor_orientation(idx, t_s);
+    /// Raw gyro, accelerometer and magnetometer of sensor `idx` at `t_s` (`pose` is the body
+    /// then): the gyro from the orientation's change, the accelerometer the specific force of
+    /// the sensor's position (its acceleration minus gravity), both in the sensor frame.
+    fn raw_fields(&mut self, idx: usize, t_s: f64, pose: &BodyPose, f: &mut RawSampleFrame) {
+        const H: f64 = DIFFERENCE_STEP_S;
+        let (before, after) = (self.body_pose_at(t_s - H), self.body_pose_at(t_s + H));
+        let (_, q0) = self.sensor_orientation(idx, t_s - H, &before);
+        let (_, q1) = self.sensor_orientation(idx, t_s + H, &after);
+        let (_, q) = self.sensor_orientation(idx, t_s, pose);
         let omega = (q0.inverse() * q1).to_scaled_axis() / (2.0 * H);
-        let accel = q.inverse() * DVec3::new(0.0, 0.0, GRAVITY_MPS2);
+        let p = [before, *pose, after].map(|b| b.sensors_m[idx]);
+        let linear_world = (p[0] - 2.0 * p[1] + p[2]) / (H * H);
+        let specific_enu =
+            self.enu_from_world() * linear_world + DVec3::new(0.0, 0.0, GRAVITY_MPS2);
+        let accel = q.inverse() * specific_enu;
         let s = &self.sensors[idx];
         let mag = s.mag_soft * (q.inverse() * EARTH_FIELD_UT) + s.mag_hard_ut;
         let sc = frame::Scales::DEFAULT;
@@ -551,7 +634,8 @@ impl Simulator {
     }
 
     fn emit_sample(&mut self, idx: usize, t_s: f64, out: &mut Vec<u8>) {
-        let (q_true, _) = self.sensor_orientation(idx, t_s);
+        let pose = self.body_pose_at(t_s);
+        let (q_true, _) = self.sensor_orientation(idx, t_s, &pose);
         let q = self.noisy(q_true);
         let faults = self.settings.faults;
         let zero = self.rng.chance(faults.zero_quat);
@@ -570,7 +654,7 @@ impl Simulator {
         };
         s.seq = s.seq.wrapping_add(1);
         if self.settings.raw {
-            self.raw_fields(idx, t_s, &mut f);
+            self.raw_fields(idx, t_s, &pose, &mut f);
         }
         let seq = self.next_link_seq();
         let mut bytes = Vec::with_capacity(48);

@@ -189,7 +189,9 @@ pub(super) fn interpolate(keys: &[Key], t_s: f64) -> ArmAngles {
 /// Torso orientation at `t_s`: upright and still for the calibration poses, then a gentle sway.
 pub fn torso_at(t_s: f64) -> DQuat {
     let t = t_s.rem_euclid(period_s());
-    let ramp = ((t - 5.0) / 2.0).clamp(0.0, 1.0) * ((31.0 - t) / 2.0).clamp(0.0, 1.0);
+    // Eased ramps: the sway starts and stops without a kink (a kink is an infinite angular
+    // acceleration, an impulse in the sternum sensor's accelerometer).
+    let ramp = ease((t - 5.0) / 2.0) * ease((31.0 - t) / 2.0);
     let lean = 4f64.to_radians() * ramp * (t * 0.5).sin();
     let twist = 6f64.to_radians() * ramp * (t * 0.3).sin();
     DQuat::from_rotation_y(twist) * DQuat::from_rotation_x(lean)

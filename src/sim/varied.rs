@@ -7,7 +7,7 @@
 
 use glam::DQuat;
 
-use super::motion::{ArmAngles, Key, interpolate};
+use super::motion::{ArmAngles, Key, ease, interpolate};
 use super::rng::Rng;
 
 /// Length of generated script before it loops (it ends in the T-pose, like the paper's), s.
@@ -46,10 +46,10 @@ impl VariedScript {
         interpolate(&self.keys, t_s)
     }
 
-    /// Torso orientation at `t_s`: still for the calibration poses, then a slow sway (±5° lean)
-    /// and turning (±25° about the vertical).
+    /// Torso orientation at `t_s`: still for the calibration poses, then (eased in over 3 s) a
+    /// slow sway (±5° lean) and turning (±25° about the vertical).
     pub fn torso_at(&self, t_s: f64) -> DQuat {
-        let ramp = ((t_s - FREE_FROM_S) / 3.0).clamp(0.0, 1.0);
+        let ramp = ease((t_s - FREE_FROM_S) / 3.0);
         let lean = 5f64.to_radians() * ramp * (0.21 * t_s).sin();
         let side = 3f64.to_radians() * ramp * (0.13 * t_s).sin();
         let turn = 25f64.to_radians() * ramp * (0.031 * t_s).sin() * (0.007 * t_s).cos();
