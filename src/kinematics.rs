@@ -20,7 +20,9 @@
 //!   v3 = (0, 0, L3) in the upper-arm frame, v4 = (0, 0, L4) in the forearm frame. The left arm
 //!   negates the z components of v2, v3, v4 and is the mirror image of the right arm through the
 //!   body's sagittal (XY) plane: a rotation (w, x, y, z) mirrors to (w, −x, −y, z) ([`mirror`]).
-//! - Joint angles are in degrees; see [`JointAngles`] for each definition and sign.
+//! - Joint angles are in degrees; see [`JointAngles`] for each definition and sign. The
+//!   drift-free inclinations ([`humeral_inclination_deg`], [`forearm_inclination_deg`]) are
+//!   each arm segment's long axis from the world's downward vertical.
 //!
 //! ```
 //! use armcap::kinematics::{BodyModel, SegmentOrientations, forward, joint_angles};
@@ -44,6 +46,7 @@
 
 mod angles;
 mod forward;
+mod inclination;
 mod rotation;
 
 use std::fmt;
@@ -54,6 +57,7 @@ use serde::{Deserialize, Serialize};
 
 pub use angles::{IsbShoulder, JointAngles, PLANE_SINGULARITY_MARGIN_DEG, joint_angles};
 pub use forward::{JointPositions, forward};
+pub use inclination::{forearm_inclination_deg, humeral_inclination_deg};
 pub use rotation::{
     angle_between_vectors, mirror, rotation_angle, swing_twist_z, twist_angle_z, wrap_pi,
 };
