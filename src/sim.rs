@@ -99,6 +99,9 @@ pub struct SimSettings {
     pub mag_distortion: f64,
     /// Movement: `script` (the paper's sequence) or `varied` (long random sessions).
     pub motion: SimMotion,
+    /// With `varied` motion: scale of the trunk's sway (±5° lean, ±3° side bend) and turning
+    /// (±25°), 1; 0 = a still trunk (the arm's angles against it are unchanged).
+    pub varied_trunk_scale: f64,
     /// Heading drift of each sensor's (DMP) earth frame, torso, upper arm, forearm, degrees per
     /// minute, counter-clockwise seen from above; what a 6-axis filter's gyro bias does.
     pub heading_drift_deg_per_min: [f64; 3],
@@ -135,6 +138,7 @@ impl Default for SimSettings {
             left: false,
             mag_distortion: 0.0,
             motion: SimMotion::Script,
+            varied_trunk_scale: 1.0,
             heading_drift_deg_per_min: [0.0; 3],
             heading_walk_deg_per_sqrt_min: 0.0,
             elbow_flexion_axis_tilt_deg: [0.0; 2],
@@ -326,8 +330,9 @@ impl Simulator {
             settings.heading_drift_deg_per_min,
             settings.heading_walk_deg_per_sqrt_min,
         );
-        let varied =
-            (settings.motion == SimMotion::Varied).then(|| VariedScript::new(settings.seed));
+        let varied = (settings.motion == SimMotion::Varied).then(|| {
+            VariedScript::new(settings.seed).with_trunk_scale(settings.varied_trunk_scale)
+        });
         let elbow = elbow_axes(&settings);
         let tissue = settings.soft_tissue.sanitised();
         let subject = Subject {

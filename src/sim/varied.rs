@@ -21,6 +21,8 @@ const FREE_FROM_S: f64 = 5.0;
 #[derive(Clone, Debug)]
 pub struct VariedScript {
     keys: Vec<Key>,
+    /// Scale of the trunk's sway and turning, 1 (0 = a still trunk).
+    trunk_scale: f64,
 }
 
 impl VariedScript {
@@ -38,7 +40,19 @@ impl VariedScript {
         }
         let end = keys.last().map_or(HORIZON_S, |k| k.t_s);
         keys.push(key(end + 2.0, ArmAngles::T_POSE));
-        VariedScript { keys }
+        VariedScript {
+            keys,
+            trunk_scale: 1.0,
+        }
+    }
+
+    /// The same script with the trunk's sway and turning scaled by `scale` (0 = still; the
+    /// arm's angles against the trunk are unchanged).
+    pub fn with_trunk_scale(self, scale: f64) -> Self {
+        VariedScript {
+            trunk_scale: if scale.is_finite() { scale } else { 1.0 },
+            ..self
+        }
     }
 
     /// The arm's clinical angles at `t_s` (looping), eased between key poses.
@@ -49,7 +63,7 @@ impl VariedScript {
     /// Torso orientation at `t_s`: still for the calibration poses, then (eased in over 3 s) a
     /// slow sway (±5° lean) and turning (±25° about the vertical).
     pub fn torso_at(&self, t_s: f64) -> DQuat {
-        let ramp = ease((t_s - FREE_FROM_S) / 3.0);
+        let ramp = self.trunk_scale * ease((t_s - FREE_FROM_S) / 3.0);
         let lean = 5f64.to_radians() * ramp * (0.21 * t_s).sin();
         let side = 3f64.to_radians() * ramp * (0.13 * t_s).sin();
         let turn = 25f64.to_radians() * ramp * (0.031 * t_s).sin() * (0.007 * t_s).cos();
