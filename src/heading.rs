@@ -16,10 +16,21 @@
 //! the same filter over a whole recording and smooths it (forward–backward) for offline use;
 //! its causal mode reproduces the live output exactly.
 //!
-//! **Shoulder** ([`ShoulderDrift`]): the shoulder is a 3-DOF joint, no constraint fixes the
-//! torso/upper-arm heading. Its drift moves shoulder plane and rotation (elevation is measured
-//! from the vertical and is immune). The detector estimates how far it has probably gone from
-//! the elbow's measured drift and says when a heading reset (`h`) is due.
+//! **Shoulder** ([`ShoulderHeading`]): the shoulder is a 3-DOF joint, no axis fixes the
+//! torso/upper-arm heading; its drift moves shoulder plane and rotation. The filter estimates
+//! the upper arm's heading offset against the torso and its drift rate from what does see it:
+//! the **rigid constraint** (while the shoulder is still and the trunk leans or sways, both
+//! sensors turn about one world axis, whose horizontal direction fixes the heading), the
+//! **joint-centre constraint** (both sensors agree on the specific force at the glenohumeral
+//! centre, Weygers et al. 2020; only a horizontal acceleration of the centre itself carries
+//! heading information, so it speaks when the trunk moves the shoulder) and a
+//! **range-of-motion prior** (headings that would put the arm behind the back or twist it
+//! beyond its range are unlikely; Lehmann, Laidig, Deimel, Seel 2020). With none of them
+//! (arm and trunk still, or the arm moving with a quiet trunk) it extrapolates its drift rate
+//! (the rest lock: no measurement, no wandering) and its σ grows until the status says it
+//! cannot see the heading: only then should the UI ask for a heading reset (`h`).
+//! [`ShoulderHeadingTrack`] runs it over a recording, causal or smoothed (forward–backward).
+//! [`ShoulderDrift`] is the older detector that only guessed the drift from the elbow's.
 //!
 //! # Caller's contract (live, replay and offline alike)
 //!
@@ -36,6 +47,24 @@
 //! `Δψ_forearm − Δψ_upper_arm`, which keeps the corrected forearm where it was. No
 //! calibration → do not call it at all.
 //!
+//! # Caller's contract for the shoulder (live, replay and offline alike)
+//!
+//! Per sample, after `Calibration::apply`:
+//! 1. Build a [`ShoulderInput`] from `G_t`, `G_ua` (world frame, +Y up) and, if the stream has
+//!    them, each segment's gyro rate and accelerometer reading in its own segment frame
+//!    (`calibration.mounting[i] * v`, see [`segment_rate`]; rad/s and m/s²).
+//! 2. `shoulder.update(t_s, &input)` (times non-decreasing, seconds).
+//! 3. Before kinematics, with `R = shoulder.upper_arm_correction()` (a rotation about world +Y
+//!    by δ): `G_ua ← R · G_ua` and `G_fa ← R · G_fa` (after the elbow's own
+//!    `forearm_correction()`, in either order: turns about +Y commute), or
+//!    [`apply_heading_corrections`]. The torso is untouched.
+//!
+//! When the calibration changes: a new solve → [`ShoulderHeading::reset`]; a heading reset
+//! (`h`) → [`ShoulderHeading::heading_reset`] with `Δψ_upper_arm − Δψ_torso` (the estimate is
+//! rebased, then told the pose's heading is right to within the calibration's σ; the drift rate
+//! is kept); undoing one → [`ShoulderHeading::rebase`] with the same difference. Ask the user
+//! for `h` only when [`ShoulderHeadingStatus::cannot_see`] is true.
+//!
 //! Owns the estimators and their settings/status. Must not touch I/O, calibration state or the
 //! UI; time is injected.
 
@@ -45,6 +74,13 @@ mod elbow;
 mod linalg;
 mod offline;
 mod shoulder;
+mod shoulder_centre;
+mod shoulder_constraint;
+mod shoulder_filter;
+mod shoulder_settings;
+#[cfg(test)]
+mod shoulder_synthetic;
+mod shoulder_track;
 #[cfg(test)]
 mod synthetic;
 
@@ -59,6 +95,12 @@ use crate::kinematics::ParseNameError;
 pub use elbow::ElbowHeading;
 pub use offline::{ElbowHeadingTrack, OfflineMode};
 pub use shoulder::{ShoulderDrift, ShoulderDriftSettings, ShoulderDriftStatus};
+pub use shoulder_filter::ShoulderHeading;
+pub use shoulder_settings::{
+    ShoulderHeadingStatus, ShoulderInput, ShoulderSettings, ShoulderUpdateCounts,
+    apply_heading_corrections,
+};
+pub use shoulder_track::ShoulderHeadingTrack;
 
 /// Which heading correction the pipeline applies (`calibration.heading_correction`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
