@@ -1,6 +1,7 @@
-//! Benchmarks of the elbow heading correction: the live filter per input sample (quaternions
-//! only, and with gyro rates), one full filter step, the offline smoother's throughput, and the
-//! live chain per sample and per UI frame with the correction on and off.
+//! Benchmarks of the heading corrections: the live elbow and shoulder filters per input sample
+//! (quaternions only, and with the raw channels), one full filter step, both filters together
+//! per sample, the offline smoothers' throughput, and the live chain per sample and per UI
+//! frame with the elbow correction on and off.
 //!
 //! Run: `cargo bench --bench heading`. The filter averages its input over 50 ms and steps once
 //! per interval, so "per sample" at 100 Hz is one fifth of a step plus the averaging.
@@ -14,7 +15,9 @@ use std::time::Duration;
 use armcap::fusion::Mode;
 use armcap::heading::{
     ElbowHeading, ElbowHeadingTrack, ElbowInput, HeadingCorrection, OfflineMode, Settings,
+    ShoulderHeading, ShoulderHeadingTrack, ShoulderInput, ShoulderSettings,
 };
+use armcap::kinematics::BodyModel;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{DQuat, DVec3};
 use live::Live;
@@ -80,6 +83,95 @@ fn filter(c: &mut Criterion) {
     g.finish();
 }
 
+/// A torso swaying and an upper arm that alternates 10 s held still against it with 10 s of
+/// swinging (so the rigid window, the joint-centre and the range-of-motion paths all run),
+/// with a drifting upper-arm heading; rates and forces roughly those of such a motion.
+fn shoulder_input(k: usize, raw: bool) -> (f64, ShoulderInput) {
+    let t = k as f64 / RATE_HZ;
+    let ta = if t.rem_euclid(20.0) < 10.0 { 10.0 } else { t };
+    let torso = DQuat::from_rotation_y(0.3 * (0.3 * t).sin())
+        * DQuat::from_rotation_x(0.08 * (0.7 * t).sin());
+    let arm = DQuat::from_rotation_y(0.4 + 0.8 * (0.5 * ta).sin())
+        * DQuat::from_rotation_x(-0.3 + 0.4 * (0.37 * ta).sin());
+    let upper = torso * arm;
+    let up = |q: DQuat| q.conjugate() * DVec3::Y * 9.81;
+    let rates = [DVec3::new(0.05, 0.02, -0.03), DVec3::new(0.4, -0.6, 0.3)];
+    let forces = [up(torso), up(upper) + DVec3::new(0.3, -0.2, 0.5)];
+    (
+        t,
+        ShoulderInput {
+            torso,
+            upper_arm: DQuat::from_rotation_y(-0.002 * t) * upper,
+            rates_segment_radps: raw.then_some(rates),
+            accel_segment_mps2: raw.then_some(forces),
+        },
+    )
+}
+
+fn shoulder(c: &mut Criterion) {
+    let mut g = c.benchmark_group("shoulder_filter");
+    g.throughput(Throughput::Elements(1));
+    let interval = ShoulderSettings::DEFAULT.update_interval_s;
+    for (name, raw, interval_s) in [
+        ("per_sample_quaternions", false, interval),
+        ("per_sample_raw", true, interval),
+        ("per_step_raw", true, 0.0),
+    ] {
+        let settings = ShoulderSettings {
+            update_interval_s: interval_s,
+            ..ShoulderSettings::DEFAULT
+        };
+        let inputs: Vec<(f64, ShoulderInput)> = (0..SESSION_SAMPLES)
+            .map(|k| shoulder_input(k, raw))
+            .collect();
+        g.bench_function(name, |b| {
+            let mut f = ShoulderHeading::new(settings, BodyModel::default());
+            let mut k = 0;
+            b.iter(|| {
+                let (t, x) = &inputs[k % SESSION_SAMPLES];
+                let lap = (k / SESSION_SAMPLES) as f64 * SESSION_SAMPLES as f64 / RATE_HZ;
+                f.update(t + lap, x);
+                k += 1;
+                black_box(f.correction())
+            });
+        });
+    }
+    // Both estimators on one sample, as a caller running both would (raw channels, and the
+    // elbow told the humerus's rotation).
+    let both: Vec<_> = (0..SESSION_SAMPLES)
+        .map(|k| (shoulder_input(k, true), input(k, true)))
+        .collect();
+    g.bench_function("both_filters_per_sample_raw", |b| {
+        let mut s = ShoulderHeading::new(ShoulderSettings::DEFAULT, BodyModel::default());
+        let mut e = ElbowHeading::new(Settings::DEFAULT);
+        let mut k = 0;
+        b.iter(|| {
+            let ((t, xs), (_, xe)) = &both[k % SESSION_SAMPLES];
+            let lap = (k / SESSION_SAMPLES) as f64 * SESSION_SAMPLES as f64 / RATE_HZ;
+            s.update(t + lap, xs);
+            e.update_with_humeral_rotation(t + lap, xe, Some(0.3 * (0.2 * t).sin()));
+            k += 1;
+            black_box((s.correction(), e.correction()))
+        });
+    });
+    g.finish();
+    let mut g = c.benchmark_group("shoulder_offline_10min");
+    g.throughput(Throughput::Elements(SESSION_SAMPLES as u64));
+    g.sample_size(10);
+    let mut track = ShoulderHeadingTrack::new(ShoulderSettings::DEFAULT, BodyModel::default());
+    for k in 0..SESSION_SAMPLES {
+        let (t, x) = shoulder_input(k, true);
+        track.push(t, x);
+    }
+    for (name, mode) in [
+        ("causal", OfflineMode::Causal),
+        ("smoothed", OfflineMode::Smoothed),
+    ] {
+        g.bench_function(name, |b| b.iter(|| black_box(track.corrections(mode))));
+    }
+    g.finish();
+}
+
 fn offline(c: &mut Criterion) {
     let mut g = c.benchmark_group("elbow_offline_10min");
     g.throughput(Throughput::Elements(SESSION_SAMPLES as u64));
@@ -128,5 +220,5 @@ fn config() -> Criterion {
         .sample_size(20)
 }
 
-criterion_group! { name = benches; config = config(); targets = filter, offline, chain }
+criterion_group! { name = benches; config = config(); targets = filter, shoulder, offline, chain }
 criterion_main!(benches);

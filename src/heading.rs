@@ -228,6 +228,22 @@ pub struct Settings {
     /// Timing mismatch between the two sensors' samples: orientation noise grows by this times
     /// the angular speed, s.
     pub timing_skew_s: f64,
+    /// Soft tissue: the fraction of each turn of the humerus about itself that the skin under
+    /// the upper-arm sensor misses (a state, learnt: the skin's turn against the bone, which
+    /// with the humerus vertical is indistinguishable from a heading change, follows it),
+    /// standard deviation before any motion, 1. The angular-rate constraints allow for this
+    /// much of the axial rate too.
+    pub skin_axial_lag: f64,
+    /// Soft tissue: the random part of the skin's turn, as a fraction of each turn of the
+    /// humerus (what a constant lag does not explain), 1.
+    pub skin_turn_noise: f64,
+    /// Soft tissue: without the humerus's axial rotation from the caller, the skin state
+    /// follows the upper-arm sensor's own turns (which also carry the trunk's turns and the
+    /// arm's path) and returns toward the bone over this time, s.
+    pub skin_memory_s: f64,
+    /// Soft tissue: rotation of the upper-arm sensor's skin about axes across the humerus
+    /// (muscle bulge, wobble), standard deviation per axis, °: orientation constraint noise.
+    pub skin_tilt_deg: f64,
     /// An axis is learned only while the joint turns about it at least this fast, °/s.
     pub joint_motion_dps: f64,
     /// Below this flexion and pronation rate the joint counts as frozen: both segments must
@@ -261,6 +277,10 @@ impl Settings {
         gyro_noise_dps: 2.0,
         gyro_relative_noise: 0.05,
         timing_skew_s: 0.005,
+        skin_axial_lag: 0.1,
+        skin_turn_noise: 0.02,
+        skin_memory_s: 120.0,
+        skin_tilt_deg: 1.0,
         joint_motion_dps: 15.0,
         rigid_joint_dps: 4.0,
         rest_rate_dps: 5.0,

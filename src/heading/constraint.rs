@@ -7,14 +7,21 @@
 //! `a · b = c` at all times (orientation constraint), and its time derivative,
 //! `(a × b) · (R_Y(δ)·ω_fa − ω_ua) = 0`, says the relative angular velocity lies in the plane
 //! of the two axes (angular-rate constraint). δ is the heading (about world +Y) that takes the
-//! forearm sensor's earth frame into the upper-arm sensor's. Owns the algebra only.
+//! forearm sensor's earth frame into the upper-arm sensor's.
+//!
+//! Soft tissue: the upper-arm sensor sits on skin that lags the humerus's axial rotation, so
+//! its frame turns against the bone about the humerus's long axis `u` by a slowly varying ε.
+//! The flexion axis it sees is then `a = R_u(ε)·G_ua·j₁`: with the humerus vertical that turn is
+//! exactly a heading change, so without ε in the model the filter would read the skin as
+//! heading. ε is a state: it follows a fraction (the lag, a state too) of the humerus's turns
+//! about itself and returns toward the bone in between. Owns the algebra only.
 
 use glam::{DQuat, DVec3};
 
 use super::linalg::Vector;
 
 /// Number of state variables.
-pub const STATE_LEN: usize = 7;
+pub const STATE_LEN: usize = 9;
 /// δ: heading of the forearm's earth frame relative to the upper arm's, rad.
 pub const OFFSET: usize = 0;
 /// dδ/dt, rad/s.
@@ -25,6 +32,11 @@ pub const FLEXION: usize = 2;
 pub const PRONATION: usize = 4;
 /// c: cosine of the fixed angle between the two axes (0 = perpendicular).
 pub const COSINE: usize = 6;
+/// ε: rotation of the upper-arm sensor's skin against the humerus about its long axis, rad.
+pub const SKIN: usize = 7;
+/// k: the fraction of each turn of the humerus about itself that the skin misses (ε grows by
+/// k times the turn the sensor sees), 1.
+pub const LAG: usize = 8;
 
 /// A unit axis near a nominal direction, from two tangent coordinates, and its derivatives.
 #[derive(Clone, Copy, Debug)]
@@ -76,8 +88,10 @@ pub struct Pair {
 
 /// The world-frame vectors both constraints share, for state `x`.
 struct Geometry {
-    /// a = G_ua·j₁.
+    /// a = R_u(ε)·G_ua·j₁.
     a: DVec3,
+    /// ∂a/∂ε = u × a.
+    da_skin: DVec3,
     /// b = R_Y(δ)·G_fa·j₂.
     b: DVec3,
     /// ∂a/∂p (flexion coordinates).
@@ -93,13 +107,23 @@ fn geometry(x: &Vector<STATE_LEN>, pair: &Pair) -> Geometry {
     let j2 = TangentAxis::pronation(x);
     let turn = DQuat::from_rotation_y(x[OFFSET]);
     let fa = turn * pair.forearm;
+    let u = pair.upper_arm * DVec3::Z;
+    let ua = DQuat::from_axis_angle(u, x[SKIN]) * pair.upper_arm;
+    let a = ua * j1.axis;
     Geometry {
-        a: pair.upper_arm * j1.axis,
+        a,
+        da_skin: u.cross(a),
         b: fa * j2.axis,
-        da: j1.d.map(|d| pair.upper_arm * d),
+        da: j1.d.map(|d| ua * d),
         db: j2.d.map(|d| fa * d),
         turn,
     }
+}
+
+/// The two joint axes in the world frame for state `x`: `(a, b) = (G_ua·j₁, R_Y(δ)·G_fa·j₂)`.
+pub fn axes_world(x: &Vector<STATE_LEN>, pair: &Pair) -> (DVec3, DVec3) {
+    let g = geometry(x, pair);
+    (g.a, g.b)
 }
 
 /// Orientation constraint: residual `a·b − c` (expected 0) and its gradient in the state.
@@ -112,6 +136,7 @@ pub fn orientation(x: &Vector<STATE_LEN>, pair: &Pair) -> (f64, Vector<STATE_LEN
     h[PRONATION] = g.a.dot(g.db[0]);
     h[PRONATION + 1] = g.a.dot(g.db[1]);
     h[COSINE] = -1.0;
+    h[SKIN] = g.da_skin.dot(g.b);
     (g.a.dot(g.b) - x[COSINE], h)
 }
 
@@ -133,6 +158,7 @@ pub fn angular_rate(
     h[FLEXION + 1] = g.da[1].cross(g.b).dot(w);
     h[PRONATION] = g.a.cross(g.db[0]).dot(w);
     h[PRONATION + 1] = g.a.cross(g.db[1]).dot(w);
+    h[SKIN] = g.da_skin.cross(g.b).dot(w);
     (n.dot(w), h)
 }
 
@@ -168,7 +194,7 @@ mod tests {
     use super::*;
 
     fn state() -> Vector<STATE_LEN> {
-        [0.3, 0.0, 0.05, -0.08, 0.1, 0.04, 0.07]
+        [0.3, 0.0, 0.05, -0.08, 0.1, 0.04, 0.07, -0.12, 0.1]
     }
 
     fn pair() -> Pair {
@@ -198,6 +224,37 @@ mod tests {
         }
     }
 
+    /// A skin turned by ε about the humerus's long axis is undone exactly by the skin state −ε.
+    #[test]
+    fn the_skin_state_undoes_a_turn_of_the_upper_arm_sensor_about_the_humerus() {
+        let x = state();
+        let j1 = TangentAxis::flexion(&x).axis;
+        let j2 = TangentAxis::pronation(&x).axis;
+        let bone = pair().upper_arm;
+        let forearm = DQuat::from_rotation_y(-x[OFFSET])
+            * bone
+            * DQuat::from_axis_angle(j1, 0.9)
+            * DQuat::from_axis_angle(j2, -0.4);
+        let eps = 0.2;
+        let skin = bone * DQuat::from_rotation_z(eps);
+        let x = [x[0], 0.0, x[2], x[3], x[4], x[5], j1.dot(j2), -eps, 0.0];
+        let p = Pair {
+            upper_arm: skin,
+            forearm,
+        };
+        assert!(orientation(&x, &p).0.abs() < 1e-12);
+        let rigid = Pair {
+            upper_arm: bone,
+            ..p
+        };
+        let plain = [x[0], 0.0, x[2], x[3], x[4], x[5], x[6], 0.0, 0.0];
+        assert!(orientation(&plain, &rigid).0.abs() < 1e-12);
+        assert!(
+            orientation(&plain, &p).0.abs() > 1e-3,
+            "the skin's turn shows without it"
+        );
+    }
+
     /// The rigid residual vanishes at the true heading and its gradient matches a difference.
     #[test]
     fn rigid_constraint_matches_a_rotation_of_the_forearm_frame() {
@@ -223,8 +280,8 @@ mod tests {
         let joint = |t: f64| {
             upper * DQuat::from_axis_angle(j1, 1.3 * t) * c0 * DQuat::from_axis_angle(j2, -0.8 * t)
         };
-        // The constraint's c for this joint is the axes' cosine.
-        let x = [x[0], 0.0, x[2], x[3], x[4], x[5], j1.dot(j2)];
+        // The constraint's c for this joint is the axes' cosine; the skin sits on the bone.
+        let x = [x[0], 0.0, x[2], x[3], x[4], x[5], j1.dot(j2), 0.0, 0.0];
         for t in [0.0, 0.4, 1.1] {
             let fa = DQuat::from_rotation_y(-x[OFFSET]) * joint(t);
             let p = Pair {

@@ -1,7 +1,16 @@
 //! The live elbow heading filter: an extended Kalman filter on the forearm's heading offset δ,
-//! its drift rate, and the elbow's two joint axes and their angle (self-calibration), fed by
-//! the 2-DOF constraint of [`super::constraint`]. Causal, time-injected, allocation-free per
-//! sample.
+//! its drift rate, the elbow's two joint axes and their angle (self-calibration), and the
+//! upper-arm skin's turn against the humerus with its lag (soft tissue), fed by the 2-DOF
+//! constraint of [`super::constraint`]. Causal, time-injected, allocation-free per sample.
+//!
+//! Soft tissue: the skin under the upper-arm sensor lags the humerus's axial rotation, which
+//! turns the flexion axis the sensor sees about the humerus; with the humerus vertical that is
+//! exactly a heading change. The skin's turn is a state that grows by the lag (a state too)
+//! times each turn of the humerus about itself: the caller's humeral rotation against the
+//! thorax when given ([`ElbowHeading::update_with_humeral_rotation`]), otherwise the upper-arm
+//! sensor's own turns, which also carry the trunk's and the arm's path (so then it also
+//! returns toward the bone over `skin_memory_s`). The skin's tilt across the humerus (muscle
+//! bulge) is measurement noise.
 //!
 //! Owns the filter state and its bookkeeping (decimation, rest, status). Must not touch
 //! calibration, the pipeline or the UI.
@@ -9,9 +18,12 @@
 use glam::{DQuat, DVec3};
 
 use super::average::{IntervalMean, Mean};
-use super::constraint::{self, COSINE, FLEXION, OFFSET, PRONATION, Pair, RATE, STATE_LEN};
+use super::constraint::{
+    self, COSINE, FLEXION, LAG, OFFSET, PRONATION, Pair, RATE, SKIN, STATE_LEN,
+};
 use super::linalg::{self, Matrix, Vector};
 use super::{Correction, ElbowHeadingStatus, ElbowInput, Settings};
+use crate::kinematics::wrap_pi;
 
 /// Orientation pairs kept for angular rates from quaternions alone (one per update): rates
 /// are differenced over this many update intervals (0.5 s by default), which keeps the
@@ -40,6 +52,10 @@ pub(super) struct Step {
     pub t_s: f64,
     /// Time since the previous step, s (0 for the first).
     pub dt_s: f64,
+    /// The skin state's decay factor over `dt_s` (its transition), 1.
+    pub skin_decay: f64,
+    /// The humerus's turn about itself over `dt_s`, rad: the skin grows by the lag times it.
+    pub axial_turn_rad: f64,
     /// Predicted state and covariance.
     pub x_prior: Vector<STATE_LEN>,
     /// Predicted covariance.
@@ -69,6 +85,12 @@ pub struct ElbowHeading {
     last_real_update_s: Option<f64>,
     /// Samples since the last update, averaged into the next one.
     pending: IntervalMean,
+    /// The humerus's axial rotation against the thorax given with the latest sample, rad.
+    #[serde(default)]
+    humeral_rotation_rad: Option<f64>,
+    /// The same at the last update, rad.
+    #[serde(default)]
+    humeral_rotation_at_step_rad: Option<f64>,
     #[serde(skip)]
     recorder: Option<Vec<Step>>,
 }
@@ -87,6 +109,8 @@ impl ElbowHeading {
             last_rest_update_s: f64::NEG_INFINITY,
             last_real_update_s: None,
             pending: IntervalMean::default(),
+            humeral_rotation_rad: None,
+            humeral_rotation_at_step_rad: None,
             recorder: None,
         }
     }
@@ -107,9 +131,9 @@ impl ElbowHeading {
     /// and covariance `p` for the axis and cosine entries; δ and its rate keep their
     /// just-calibrated prior.
     pub(super) fn seed_axes(&mut self, x: &Vector<STATE_LEN>, p: &Matrix<STATE_LEN>) {
-        for i in FLEXION..STATE_LEN {
+        for i in FLEXION..=COSINE {
             self.x[i] = x[i];
-            self.p[i][FLEXION..].copy_from_slice(&p[i][FLEXION..]);
+            self.p[i][FLEXION..=COSINE].copy_from_slice(&p[i][FLEXION..=COSINE]);
         }
     }
 
@@ -139,6 +163,19 @@ impl ElbowHeading {
     /// over `Settings::update_interval_s` and the filter updates once per interval, at the
     /// samples' mean time; non-finite input and time going backwards are ignored.
     pub fn update(&mut self, t_s: f64, input: &ElbowInput) {
+        self.update_with_humeral_rotation(t_s, input, None);
+    }
+
+    /// [`Self::update`], also given the humerus's axial rotation against the thorax
+    /// (`shoulder_rotation` with the shoulder's heading corrected, rad) when the caller has it:
+    /// the skin's lag follows it instead of the upper-arm sensor's own turns (which also carry
+    /// the trunk's turns and the path the arm took).
+    pub fn update_with_humeral_rotation(
+        &mut self,
+        t_s: f64,
+        input: &ElbowInput,
+        humeral_rotation_rad: Option<f64>,
+    ) {
         let pair = Pair {
             upper_arm: input.upper_arm,
             forearm: input.forearm,
@@ -156,6 +193,7 @@ impl ElbowHeading {
             }
         }
         self.t_input_s = Some(t_s);
+        self.humeral_rotation_rad = humeral_rotation_rad.filter(|r| r.is_finite());
         let rates = input
             .rates_segment_radps
             .filter(|g| g.iter().all(|w| w.is_finite()));
@@ -173,16 +211,19 @@ impl ElbowHeading {
     fn step(&mut self, mean: &Mean) {
         let t_s = mean.t_s;
         let dt = self.t_state_s.map_or(0.0, |t| (t_s - t).max(0.0));
-        self.predict(dt);
+        let (skin_decay, axial_turn_rad) = self.predict(dt, &mean.pair);
         let (x_prior, p_prior) = (self.x, self.p);
         let rates = self.rates_world(t_s, &mean.pair, mean.rates_segment_radps);
         self.measure(t_s, &mean.pair, rates);
         self.push_ring(t_s, mean.pair);
+        self.humeral_rotation_at_step_rad = self.humeral_rotation_rad;
         self.t_state_s = Some(t_s);
         if let Some(rec) = self.recorder.as_mut() {
             rec.push(Step {
                 t_s,
                 dt_s: dt,
+                skin_decay,
+                axial_turn_rad,
                 x_prior,
                 p_prior,
                 x_post: self.x,
@@ -232,15 +273,29 @@ impl ElbowHeading {
         }
     }
 
-    /// Time update over `dt` s: δ moves along its rate; every state random-walks.
-    fn predict(&mut self, dt: f64) {
+    /// Time update over `dt` s to the orientations `pair`: δ moves along its rate; the axes
+    /// random-walk; the skin state decays toward the bone and grows by the lag times the
+    /// humerus's turn about itself since the last update. Returns the skin's decay factor and
+    /// that turn (the transition's entries).
+    fn predict(&mut self, dt: f64, pair: &Pair) -> (f64, f64) {
         if dt <= 0.0 {
-            return;
+            return (1.0, 0.0);
         }
         let s = &self.settings;
+        let (decay, turn) = match (self.humeral_rotation_rad, self.humeral_rotation_at_step_rad) {
+            // The lag of a known rotation: the skin follows it, no return needed.
+            (Some(now), Some(then)) => (1.0, wrap_pi(now - then)),
+            _ => (
+                (-dt / s.skin_memory_s.max(1e-3)).exp(),
+                self.axial_turn_rad(pair),
+            ),
+        };
         self.x[OFFSET] += self.x[RATE] * dt;
+        self.x[SKIN] = decay * self.x[SKIN] + turn * self.x[LAG];
         let mut f: Matrix<STATE_LEN> = linalg::identity();
         f[OFFSET][RATE] = dt;
+        f[SKIN][SKIN] = decay;
+        f[SKIN][LAG] = turn;
         let mut p = linalg::mul(&linalg::mul(&f, &self.p), &linalg::transpose(&f));
         let q_offset = per_sqrt_min(s.offset_walk_deg_per_sqrt_min);
         let q_rate = per_sqrt_min(s.rate_walk_deg_per_min_per_sqrt_min) / 60.0;
@@ -251,10 +306,25 @@ impl ElbowHeading {
         p[OFFSET][RATE] += qr * dt * dt / 2.0;
         p[RATE][OFFSET] += qr * dt * dt / 2.0;
         p[RATE][RATE] += qr * dt;
-        for (i, row) in p.iter_mut().enumerate().skip(FLEXION) {
+        for (i, row) in p.iter_mut().enumerate().take(COSINE + 1).skip(FLEXION) {
             row[i] += q_axis * q_axis * dt;
         }
+        p[SKIN][SKIN] += (s.skin_turn_noise * turn).powi(2);
         self.p = p;
+        (decay, turn)
+    }
+
+    /// How far the humerus turned about its own long axis since the last update, rad (0
+    /// without one).
+    fn axial_turn_rad(&self, pair: &Pair) -> f64 {
+        let Some((_, last)) = self.ring[RATE_RING - 1] else {
+            return 0.0;
+        };
+        let mut d = pair.upper_arm * last.upper_arm.conjugate();
+        if d.w < 0.0 {
+            d = -d;
+        }
+        d.to_scaled_axis().dot(pair.upper_arm * DVec3::Z)
     }
 
     /// World-frame angular velocities of both segments: from the gyros when given, else from
@@ -281,21 +351,26 @@ impl ElbowHeading {
     /// segments must turn about one world axis; a heading error turns the forearm's about the
     /// vertical. Learns δ (and its rate) only. With gyros it compares angular velocities,
     /// otherwise the rotations over the rate ring. Returns true when it was informative.
-    fn rigid_update(&mut self, t_s: f64, rates: Rates) -> bool {
+    fn rigid_update(&mut self, t_s: f64, pair: &Pair, rates: Rates) -> bool {
         let s = self.settings;
         let limit = s.rigid_joint_dps.to_radians();
         // Per component: the sensors' noise (of a gyro, or of a rotation over the ring) and
         // the joint motion still allowed below the limit (its RMS, half the limit).
         let allowed = RIGID_ALLOWANCE * limit;
+        // The skin may miss part of the humerus's own axial turn.
+        let axial = |w: DVec3| s.skin_axial_lag * w.dot(pair.upper_arm * DVec3::Z).abs();
         let (rotations, sigma) = if rates.from_gyro {
-            (rates.world, s.gyro_noise_dps.to_radians().hypot(allowed))
+            let sigma = s.gyro_noise_dps.to_radians().hypot(allowed);
+            (rates.world, sigma.hypot(axial(rates.world[0])))
         } else {
             let Some((t0, _)) = self.ring.iter().flatten().next() else {
                 return false;
             };
             let dt = t_s - t0;
             let noise = std::f64::consts::SQRT_2 * s.orientation_noise_deg.to_radians();
-            (rates.world.map(|w| w * dt), noise.hypot(allowed * dt))
+            let rotations = rates.world.map(|w| w * dt);
+            let sigma = noise.hypot(allowed * dt).hypot(axial(rotations[0]));
+            (rotations, sigma)
         };
         let (residual, gradient) = constraint::rigid(&self.x, rotations);
         let mut learn = [false; STATE_LEN];
@@ -340,7 +415,7 @@ impl ElbowHeading {
         let frozen = joint.is_some_and(|j| j.iter().all(|w| w.abs() < frozen_limit));
         let mut real = self.two_dof_updates(pair, rates, joint, frozen);
         if let Some(r) = rates.filter(|_| frozen && !self.at_rest) {
-            real |= self.rigid_update(t_s, r);
+            real |= self.rigid_update(t_s, pair, r);
         }
         if real && !self.at_rest {
             self.last_real_update_s = Some(t_s);
@@ -362,11 +437,13 @@ impl ElbowHeading {
         let mut learn = self.learnable(joint);
         let skew = speeds.map_or(0.0, |v| (v[0] + v[1]) * s.timing_skew_s);
         let sigma = s.orientation_noise_deg.to_radians().hypot(skew);
+        let skin = SkinExposure::new(&self.x, pair);
         let (residual, h) = constraint::orientation(&self.x, pair);
         let sensitive = h[OFFSET].abs() >= MIN_OFFSET_SENSITIVITY;
         learn[OFFSET] = sensitive;
         learn[RATE] = sensitive;
-        let real = self.scalar_update(residual, &h, sigma * sigma, &learn) && sensitive;
+        let variance = sigma * sigma + skin.orientation_variance(&s);
+        let real = self.scalar_update(residual, &h, variance, &learn) && sensitive;
         let Some(r) = rates.filter(|r| r.from_gyro && !self.at_rest && !frozen) else {
             return real;
         };
@@ -376,7 +453,8 @@ impl ElbowHeading {
         learn[RATE] = learn[OFFSET];
         let spread = speeds.map_or(0.0, |v| v[0] + v[1]) * s.gyro_relative_noise;
         let sigma = s.gyro_noise_dps.to_radians().hypot(spread);
-        self.scalar_update(residual, &h, sigma * sigma, &learn);
+        let variance = sigma * sigma + skin.rate_variance(&s, r.world[0]);
+        self.scalar_update(residual, &h, variance, &learn);
         real
     }
 
@@ -394,9 +472,13 @@ impl ElbowHeading {
         };
         let limit = self.settings.joint_motion_dps.to_radians();
         let moving = rates.iter().any(|w| w.abs() >= limit);
-        for l in learn.iter_mut().skip(FLEXION) {
+        for l in learn.iter_mut().take(COSINE + 1).skip(FLEXION) {
             *l = moving;
         }
+        // The skin state is bounded by its own prior (it returns toward the bone): it may
+        // learn whenever the joint is seen.
+        learn[SKIN] = true;
+        learn[LAG] = true;
         learn
     }
 
@@ -443,6 +525,47 @@ impl ElbowHeading {
     }
 }
 
+/// How a rotation of the upper-arm sensor's skin against the humerus enters the 2-DOF
+/// constraints: a small skin rotation ε (world frame) turns the flexion axis `a` into
+/// `a + ε × a`, changing both constraints by `ε · n` with `n = a × b`. The part of `n` along
+/// the humerus's long axis `u` meets the skin's turn (a state for the orientation constraint,
+/// noise for the rate constraint; nothing with the elbow straight), the rest its tilt.
+struct SkinExposure {
+    /// `u · n`.
+    along: f64,
+    /// `|n|² − (u · n)²`.
+    across_sq: f64,
+    /// `u`, world frame.
+    long_axis: DVec3,
+}
+
+impl SkinExposure {
+    fn new(x: &Vector<STATE_LEN>, pair: &Pair) -> Self {
+        let (a, b) = constraint::axes_world(x, pair);
+        let n = a.cross(b);
+        let u = pair.upper_arm * DVec3::Z;
+        let along = u.dot(n);
+        SkinExposure {
+            along,
+            across_sq: (n.length_squared() - along * along).max(0.0),
+            long_axis: u,
+        }
+    }
+
+    /// Variance the skin's tilt adds to the orientation constraint (its turn about the
+    /// humerus is the skin state), 1.
+    fn orientation_variance(&self, s: &Settings) -> f64 {
+        s.skin_tilt_deg.to_radians().powi(2) * self.across_sq
+    }
+
+    /// Variance the skin's axial lag adds to the angular-rate constraint, given the upper
+    /// arm's world angular velocity, (rad/s)².
+    fn rate_variance(&self, s: &Settings, upper_arm_world: DVec3) -> f64 {
+        let axial = s.skin_axial_lag * upper_arm_world.dot(self.long_axis);
+        (axial * self.along).powi(2)
+    }
+}
+
 /// Floor on every variance, so no state becomes perfectly known (rad², or its square unit).
 const MIN_VARIANCE: f64 = 1e-14;
 
@@ -475,6 +598,8 @@ fn prior_covariance(s: &Settings) -> Matrix<STATE_LEN> {
     d[RATE] = (s.initial_rate_sigma_deg_per_min.to_radians() / 60.0).powi(2);
     d[FLEXION..PRONATION + 2].fill(tilt * tilt);
     d[COSINE] = s.axis_cosine_sigma.powi(2);
+    // Calibration poses hold the humerus unturned: the skin starts on the bone (d[SKIN] = 0).
+    d[LAG] = s.skin_axial_lag.powi(2);
     linalg::diagonal(&d)
 }
 
@@ -515,8 +640,9 @@ mod tests {
                 "gyro {gyro}: {e} {s:?}"
             );
             jump = jump.max(run(&mut f, 10.0, 25.0, gyro, true, false));
+            // σ allows for the skin's possible lag as the synthetic humerus turns about itself.
             let (e, s) = (error_deg(&f, 25.0), f.status());
-            assert!(e.abs() < 0.5 && s.sigma_deg < 0.5, "gyro {gyro}: {e} {s:?}");
+            assert!(e.abs() < 0.5 && s.sigma_deg < 0.6, "gyro {gyro}: {e} {s:?}");
             assert!(!s.needs_motion, "{s:?}");
             assert!(s.last_update_age_s.is_some_and(|a| a < 0.2), "{s:?}");
             assert!(

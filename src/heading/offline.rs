@@ -10,7 +10,7 @@
 //!
 //! Owns the event list and the smoother; the filter is [`ElbowHeading`], unchanged.
 
-use super::constraint::{OFFSET, RATE, STATE_LEN};
+use super::constraint::{LAG, OFFSET, RATE, SKIN, STATE_LEN};
 use super::elbow::{ElbowHeading, Step};
 use super::linalg::{self, Matrix, Vector};
 use super::{Correction, ElbowInput, Settings};
@@ -27,7 +27,7 @@ pub enum OfflineMode {
 /// What happened, in order.
 #[derive(Debug, Clone, Copy)]
 enum Event {
-    Sample(f64, ElbowInput),
+    Sample(f64, ElbowInput, Option<f64>),
     Reset,
     Rebase(f64),
 }
@@ -65,7 +65,19 @@ impl ElbowHeadingTrack {
 
     /// Add one sample (same contract as [`ElbowHeading::update`]).
     pub fn push(&mut self, t_s: f64, input: ElbowInput) {
-        self.events.push(Event::Sample(t_s, input));
+        self.events.push(Event::Sample(t_s, input, None));
+    }
+
+    /// Add one sample with the humerus's axial rotation (same contract as
+    /// [`ElbowHeading::update_with_humeral_rotation`]).
+    pub fn push_with_humeral_rotation(
+        &mut self,
+        t_s: f64,
+        input: ElbowInput,
+        humeral_rotation_rad: Option<f64>,
+    ) {
+        self.events
+            .push(Event::Sample(t_s, input, humeral_rotation_rad));
     }
 
     /// A new calibration from here on (see [`ElbowHeading::reset`]).
@@ -109,8 +121,8 @@ impl ElbowHeadingTrack {
         let mut out = Vec::with_capacity(self.events.len());
         for e in &self.events {
             match *e {
-                Event::Sample(t, input) => {
-                    live.update(t, &input);
+                Event::Sample(t, input, rotation) => {
+                    live.update_with_humeral_rotation(t, &input, rotation);
                     out.push(live.correction());
                 }
                 Event::Reset => live.reset(),
@@ -147,8 +159,8 @@ fn forward(
     let (mut samples, mut shift, mut steps_seen) = (Vec::new(), 0.0, 0);
     for e in segment {
         match *e {
-            Event::Sample(t, input) => {
-                f.update(t, &input);
+            Event::Sample(t, input, rotation) => {
+                f.update_with_humeral_rotation(t, &input, rotation);
                 let n = f.steps().len();
                 if n != steps_seen {
                     steps_seen = n;
@@ -184,6 +196,8 @@ fn smooth(steps: &[Step]) -> Vec<(Vector<STATE_LEN>, Matrix<STATE_LEN>)> {
         let (now, next) = (&steps[k], &steps[k + 1]);
         let mut f: Matrix<STATE_LEN> = linalg::identity();
         f[OFFSET][RATE] = next.dt_s;
+        f[SKIN][SKIN] = next.skin_decay;
+        f[SKIN][LAG] = next.axial_turn_rad;
         let pf = linalg::mul(&now.p_post, &linalg::transpose(&f));
         let gain = linalg::right_solve_spd(&pf, &next.p_prior);
         let (xs_next, ps_next) = out[k + 1];
