@@ -13,214 +13,14 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use armcap::calibration::{
-    Calibration, HeadingMode, Pose, Settings as CalSettings, capture_pose, solve_tpose_npose,
-};
-use armcap::heading::{
-    Correction, ElbowHeadingTrack, ElbowInput, OfflineMode, Settings, ShoulderDrift,
-    ShoulderDriftSettings, segment_rate,
-};
-use armcap::kinematics::{BodyModel, SegmentOrientations, Side, joint_angles, quat_from_wxyz};
-use armcap::protocol::{Decoder, Message, frame::FrameDecoder};
-use armcap::sim::{SimMotion, SimSettings, Simulator, rng::Rng};
+use armcap::heading::{Correction, OfflineMode, ShoulderDrift, ShoulderDriftSettings};
+use armcap::kinematics::{SegmentOrientations, joint_angles};
 use glam::{DQuat, DVec3};
+use heading_sessions::{
+    Session, Spec, elbow_corrections, humeral_rotations, shoulder_corrections, simulate, wrap_deg,
+};
 
-/// Sample rate of the simulated sensors, Hz.
-const RATE_HZ: f64 = 100.0;
-/// T-pose and N-pose capture centres (the varied script holds them 0–2 s and 3–5 s), s.
-const T_POSE_S: f64 = 1.0;
-const N_POSE_S: f64 = 4.0;
-
-/// One session's unknowns, drawn from a seed.
-#[derive(Clone, Copy, Debug)]
-struct Spec {
-    seed: u64,
-    minutes: f64,
-    left: bool,
-    drift_deg_per_min: [f64; 3],
-    walk_deg_per_sqrt_min: f64,
-    flexion_tilt_deg: [f64; 2],
-    pronation_tilt_deg: [f64; 2],
-}
-
-impl Spec {
-    /// Drift 1–10 °/min per sensor (random sign), 1 °/√min walk, both elbow axes tilted
-    /// 3–8° in a random direction.
-    fn random(seed: u64, minutes: f64, left: bool) -> Spec {
-        let mut rng = Rng::new(seed.wrapping_mul(7919) ^ 0xA5A5);
-        let mut drift = || {
-            let sign = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
-            sign * (1.0 + 9.0 * rng.uniform())
-        };
-        let drift_deg_per_min = [drift(), drift(), drift()];
-        let mut tilt = || {
-            let (m, phi) = (
-                3.0 + 5.0 * rng.uniform(),
-                std::f64::consts::TAU * rng.uniform(),
-            );
-            [m * phi.cos(), m * phi.sin()]
-        };
-        Spec {
-            seed,
-            minutes,
-            left,
-            drift_deg_per_min,
-            walk_deg_per_sqrt_min: 1.0,
-            flexion_tilt_deg: tilt(),
-            pronation_tilt_deg: tilt(),
-        }
-    }
-
-    fn sim_settings(&self) -> SimSettings {
-        SimSettings {
-            rate_hz: RATE_HZ,
-            noise_deg: 0.2,
-            raw: true,
-            seed: self.seed,
-            left: self.left,
-            motion: SimMotion::Varied,
-            heading_drift_deg_per_min: self.drift_deg_per_min,
-            heading_walk_deg_per_sqrt_min: self.walk_deg_per_sqrt_min,
-            elbow_flexion_axis_tilt_deg: self.flexion_tilt_deg,
-            elbow_pronation_axis_tilt_deg: self.pronation_tilt_deg,
-            ..SimSettings::default()
-        }
-    }
-}
-
-/// One decoded session: per frame (one sample of each sensor) the wire quaternions, gyros,
-/// the true segment orientations at each sensor's sample time, and the true sensor drifts.
-struct Session {
-    spec: Spec,
-    t_s: Vec<f64>,
-    raw: Vec<[DQuat; 3]>,
-    gyro: Vec<[[f64; 3]; 3]>,
-    truth: Vec<[DQuat; 3]>,
-    drift_rad: Vec<[f64; 3]>,
-    axes: [DVec3; 2],
-    calibration: Calibration,
-}
-
-fn simulate(spec: Spec) -> Session {
-    let mut sim = Simulator::new(spec.sim_settings());
-    let mut dec = FrameDecoder::new();
-    let (mut bytes, mut msgs) = (Vec::new(), Vec::new());
-    let mut latest: [Option<([f64; 4], [f64; 3])>; 3] = [None; 3];
-    let (mut t_s, mut raw, mut gyro, mut truth, mut drift_rad) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let frames = (spec.minutes * 60.0 * RATE_HZ) as usize;
-    for k in 0..frames {
-        bytes.clear();
-        sim.advance(1.0 / RATE_HZ, &mut bytes);
-        dec.feed(&bytes, &mut msgs);
-        for m in msgs.drain(..) {
-            if let Message::Sample(x) = m {
-                latest[usize::from(x.sensor_id)] = x.quat_wxyz.zip(x.gyro_radps);
-            }
-        }
-        let Some(frame) = latest.iter().copied().collect::<Option<Vec<_>>>() else {
-            continue;
-        };
-        // Sensor i samples at k/rate + i/(3·rate): the truth is taken at each one's own time.
-        let t_i = |i: usize| k as f64 / RATE_HZ + i as f64 / (3.0 * RATE_HZ);
-        t_s.push(t_i(2));
-        raw.push(std::array::from_fn(|i| {
-            quat_from_wxyz(frame[i].0).normalize()
-        }));
-        gyro.push(std::array::from_fn(|i| frame[i].1));
-        truth.push(std::array::from_fn(|i| sim.truth_at(t_i(i)).segments[i]));
-        drift_rad.push(std::array::from_fn(|i| sim.heading_drift_rad(i, t_i(i))));
-    }
-    let axes = sim.elbow_axes();
-    let mirror = |v: DVec3| {
-        if spec.left {
-            DVec3::new(v.x, v.y, -v.z)
-        } else {
-            v
-        }
-    };
-    let calibration = calibrate(spec.left, &t_s, &raw);
-    Session {
-        spec,
-        t_s,
-        raw,
-        gyro,
-        truth,
-        drift_rad,
-        axes: [mirror(axes.flexion), mirror(axes.pronation)],
-        calibration,
-    }
-}
-
-/// T-pose and N-pose captured over ±0.25 s, independent headings (6-axis sensors).
-fn calibrate(left: bool, t_s: &[f64], raw: &[[DQuat; 3]]) -> Calibration {
-    let window = |centre: f64| -> [Vec<DQuat>; 3] {
-        std::array::from_fn(|i| {
-            t_s.iter()
-                .zip(raw)
-                .filter(|(t, _)| (**t - centre).abs() <= 0.25)
-                .map(|(_, q)| q[i])
-                .collect()
-        })
-    };
-    let (t, n) = (window(T_POSE_S), window(N_POSE_S));
-    let t = capture_pose(Pose::TPose, [&t[0], &t[1], &t[2]], 5.0).expect("T capture");
-    let n = capture_pose(Pose::NPose, [&n[0], &n[1], &n[2]], 5.0).expect("N capture");
-    let settings = CalSettings {
-        heading_mode: HeadingMode::Independent,
-        ..CalSettings::DEFAULT
-    };
-    let side = if left { Side::Left } else { Side::Right };
-    solve_tpose_npose(&t, &n, side, &settings).expect("solve")
-}
-
-impl Session {
-    fn model(&self) -> BodyModel {
-        BodyModel {
-            side: if self.spec.left {
-                Side::Left
-            } else {
-                Side::Right
-            },
-            ..BodyModel::default()
-        }
-    }
-
-    /// Calibrated segment orientations of frame `k`.
-    fn segments(&self, k: usize) -> SegmentOrientations {
-        self.calibration.apply(&self.raw[k])
-    }
-
-    /// The filter's input for frame `k`, with or without the gyros.
-    fn input(&self, k: usize, gyro: bool) -> ElbowInput {
-        let g = self.segments(k);
-        let m = self.calibration.mounting;
-        ElbowInput {
-            upper_arm: g.upper_arm,
-            forearm: g.forearm,
-            rates_segment_radps: gyro.then(|| {
-                [
-                    segment_rate(m[1], self.gyro[k][1]),
-                    segment_rate(m[2], self.gyro[k][2]),
-                ]
-            }),
-        }
-    }
-
-    /// Corrections of every frame from frame `from` on (the calibration is made at 5 s).
-    fn corrections(&self, from: usize, gyro: bool, mode: OfflineMode) -> Vec<Correction> {
-        let mut track = ElbowHeadingTrack::new(Settings::DEFAULT);
-        for k in from..self.t_s.len() {
-            track.push(self.t_s[k], self.input(k, gyro));
-        }
-        track.corrections(mode)
-    }
-
-    /// First frame after the calibration poses (5 s).
-    fn first_free_frame(&self) -> usize {
-        self.t_s.partition_point(|t| *t < 5.0)
-    }
-}
+mod heading_sessions;
 
 /// How one variant did on one session.
 #[derive(Clone, Copy, Debug, Default)]
@@ -269,10 +69,10 @@ impl Variant {
         let n = s.t_s.len() - from;
         match self {
             Variant::Uncorrected => vec![Correction::NONE; n],
-            Variant::Causal => s.corrections(from, true, OfflineMode::Causal),
-            Variant::Smoothed => s.corrections(from, true, OfflineMode::Smoothed),
-            Variant::CausalQuatOnly => s.corrections(from, false, OfflineMode::Causal),
-            Variant::SmoothedQuatOnly => s.corrections(from, false, OfflineMode::Smoothed),
+            Variant::Causal => elbow_corrections(s, true, OfflineMode::Causal, None),
+            Variant::Smoothed => elbow_corrections(s, true, OfflineMode::Smoothed, None),
+            Variant::CausalQuatOnly => elbow_corrections(s, false, OfflineMode::Causal, None),
+            Variant::SmoothedQuatOnly => elbow_corrections(s, false, OfflineMode::Smoothed, None),
         }
     }
 }
@@ -302,12 +102,27 @@ fn true_offsets(s: &Session) -> Vec<f64> {
     drift.iter().map(|d| d + constant).collect()
 }
 
-fn wrap_deg(a: f64) -> f64 {
-    (a + 540.0).rem_euclid(360.0) - 180.0
-}
-
 /// Score `corr` (one per frame from the first free frame) on frames after `score_from_s`.
 fn score(s: &Session, corr: &[Correction], score_from_s: f64) -> Scores {
+    score_on(s, corr, score_from_s, |k| s.segments(k))
+}
+
+/// Drift-free sensors with the same noise and skin, uncorrected: every sensor's true heading
+/// drift removed (the floor the elbow correction is held to under soft-tissue artefact).
+fn score_floor(s: &Session, score_from_s: f64) -> Scores {
+    let n = s.t_s.len() - s.first_free_frame();
+    score_on(s, &vec![Correction::NONE; n], score_from_s, |k| {
+        s.true_heading_segments(k)
+    })
+}
+
+/// Score `corr` applied to the forearm of `segments(k)`.
+fn score_on(
+    s: &Session,
+    corr: &[Correction],
+    score_from_s: f64,
+    segments: impl Fn(usize) -> SegmentOrientations,
+) -> Scores {
     let model = s.model();
     let from = s.first_free_frame();
     let (mut sq, mut n, mut covered) = ([0.0; 2], 0usize, 0usize);
@@ -323,7 +138,7 @@ fn score(s: &Session, corr: &[Correction], score_from_s: f64) -> Scores {
         if s.t_s[k] < score_from_s {
             continue;
         }
-        let mut g = s.segments(k);
+        let mut g = segments(k);
         g.forearm = c.rotation() * g.forearm;
         let a = joint_angles(&model, &g);
         let truth = joint_angles(&model, &SegmentOrientations::from_array(s.truth[k]));
@@ -423,7 +238,7 @@ fn write_csv(dir: &Path, s: &Session, runs: &[(Variant, Vec<Correction>)]) {
     let truth_offset = true_offsets(s);
     for k in from..s.t_s.len() {
         let g = s.segments(k);
-        let input = s.input(k, true);
+        let input = s.elbow_input(k, true);
         let [wu, wf] = input.rates_segment_radps.unwrap_or([DVec3::ZERO; 2]);
         let truth = joint_angles(&s.model(), &SegmentOrientations::from_array(s.truth[k]));
         let q = |q: DQuat| format!("{:.9},{:.9},{:.9},{:.9}", q.w, q.x, q.y, q.z);
@@ -564,6 +379,97 @@ fn print_shoulder_table(shoulder: &[ShoulderFigures]) {
             f.end_drift[1],
             f.prompts,
             f.worst_at_prompt
+        );
+    }
+}
+
+/// The elbow correction under the skin's artefact (docs/VALIDATION.md section 3): the same
+/// sessions with the upper-arm skin lagging axial rotation and tilting with the biceps, the
+/// forearm skin lagging pronation, and a wobble; scored against the bones, and against
+/// drift-free sensors with the same artefact, uncorrected (the floor). The elbow filter runs
+/// alone (the skin state follows the upper-arm sensor's own turns) and told the humerus's axial
+/// rotation read with the shoulder filter's correction (as when both run).
+#[test]
+#[ignore = "long: the ten-minute simulation study under soft-tissue artefact (run with --release)"]
+fn study_elbow_under_soft_tissue() {
+    let sessions: u64 = std::env::var("ARMCAP_HEADING_SESSIONS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20);
+    let runs = [
+        ("offline, elbow alone", true, OfflineMode::Smoothed, false),
+        ("causal, elbow alone", true, OfflineMode::Causal, false),
+        (
+            "causal, elbow alone, quaternions only",
+            false,
+            OfflineMode::Causal,
+            false,
+        ),
+        (
+            "offline, with the shoulder's rotation",
+            true,
+            OfflineMode::Smoothed,
+            true,
+        ),
+        (
+            "causal, with the shoulder's rotation",
+            true,
+            OfflineMode::Causal,
+            true,
+        ),
+        (
+            "causal, with the shoulder's rotation, quaternions only",
+            false,
+            OfflineMode::Causal,
+            true,
+        ),
+    ];
+    println!(
+        "| session | upper-arm lag / bulge | drift-free, uncorrected (floor): flexion / forearm RMS | variant | flexion / forearm RMS | added over the floor |"
+    );
+    println!("|---|---|---|---|---|---|");
+    let mut worst = [[0.0f64; 2]; 6];
+    let mut worst_floor = [0.0f64; 2];
+    for seed in 1..=sessions {
+        let s = simulate(Spec::random(seed, 10.0, seed % 5 == 0).with_soft_tissue());
+        let floor = score_floor(&s, 60.0);
+        worst_floor = [
+            worst_floor[0].max(floor.flexion_rms),
+            worst_floor[1].max(floor.forearm_rms),
+        ];
+        let t = s.spec.tissue;
+        for (i, (name, raw, mode, told)) in runs.iter().enumerate() {
+            let rotations =
+                told.then(|| humeral_rotations(&s, &shoulder_corrections(&s, *raw, *mode)));
+            let c = elbow_corrections(&s, *raw, *mode, rotations.as_deref());
+            let sc = score(&s, &c, 60.0);
+            let added = [
+                sc.flexion_rms - floor.flexion_rms,
+                sc.forearm_rms - floor.forearm_rms,
+            ];
+            worst[i] = [worst[i][0].max(added[0]), worst[i][1].max(added[1])];
+            let arm = if s.spec.left { " (left)" } else { "" };
+            println!(
+                "| {seed}{arm} | {:.0} % / {:.1}° | {:.2}° / {:.2}° | {name} | {:.2}° / {:.2}° | {:+.2}° / {:+.2}° |",
+                100.0 * t.upper_arm_axial_lag,
+                t.bulge_tilt_deg,
+                floor.flexion_rms,
+                floor.forearm_rms,
+                sc.flexion_rms,
+                sc.forearm_rms,
+                added[0],
+                added[1]
+            );
+        }
+    }
+    println!(
+        "\n| variant | worst added over the floor: flexion / forearm rotation | worst floor |"
+    );
+    println!("|---|---|---|");
+    for ((name, ..), w) in runs.iter().zip(&worst) {
+        println!(
+            "| {name} | {:+.2}° / {:+.2}° | {:.2}° / {:.2}° |",
+            w[0], w[1], worst_floor[0], worst_floor[1]
         );
     }
 }
