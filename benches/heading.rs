@@ -14,11 +14,12 @@ use std::time::Duration;
 
 use armcap::fusion::Mode;
 use armcap::heading::{
-    ElbowHeading, ElbowHeadingTrack, ElbowInput, HeadingCorrection, OfflineMode, Settings,
-    ShoulderHeading, ShoulderHeadingTrack, ShoulderInput, ShoulderSettings,
+    Correction, ElbowHeading, ElbowHeadingTrack, ElbowInput, HeadingCorrection, OfflineMode,
+    Settings, ShoulderHeading, ShoulderHeadingTrack, ShoulderInput, ShoulderSettings,
 };
 use armcap::kinematics::BodyModel;
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use glam::{DQuat, DVec3};
 use live::Live;
 
@@ -50,6 +51,25 @@ fn input(k: usize, gyro: bool) -> (f64, ElbowInput) {
     )
 }
 
+/// Sample `k`'s time `t_s` in lap `k / SESSION_SAMPLES` of the session: time keeps increasing
+/// across laps, s.
+fn lap_time(k: usize, t_s: f64) -> f64 {
+    t_s + (k / SESSION_SAMPLES) as f64 * SESSION_SAMPLES as f64 / RATE_HZ
+}
+
+/// Both offline modes of a track, as `causal` and `smoothed` in group `g`.
+fn offline_modes(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    corrections: impl Fn(OfflineMode) -> Vec<Correction>,
+) {
+    for (name, mode) in [
+        ("causal", OfflineMode::Causal),
+        ("smoothed", OfflineMode::Smoothed),
+    ] {
+        g.bench_function(name, |b| b.iter(|| black_box(corrections(mode))));
+    }
+}
+
 fn filter(c: &mut Criterion) {
     let mut g = c.benchmark_group("elbow_filter");
     g.throughput(Throughput::Elements(1));
@@ -72,9 +92,7 @@ fn filter(c: &mut Criterion) {
             let mut k = 0;
             b.iter(|| {
                 let (t, x) = &inputs[k % SESSION_SAMPLES];
-                // Time keeps increasing across laps of the session.
-                let lap = (k / SESSION_SAMPLES) as f64 * SESSION_SAMPLES as f64 / RATE_HZ;
-                f.update(t + lap, x);
+                f.update(lap_time(k, *t), x);
                 k += 1;
                 black_box(f.correction())
             });
@@ -129,8 +147,7 @@ fn shoulder(c: &mut Criterion) {
             let mut k = 0;
             b.iter(|| {
                 let (t, x) = &inputs[k % SESSION_SAMPLES];
-                let lap = (k / SESSION_SAMPLES) as f64 * SESSION_SAMPLES as f64 / RATE_HZ;
-                f.update(t + lap, x);
+                f.update(lap_time(k, *t), x);
                 k += 1;
                 black_box(f.correction())
             });
@@ -147,9 +164,9 @@ fn shoulder(c: &mut Criterion) {
         let mut k = 0;
         b.iter(|| {
             let ((t, xs), (_, xe)) = &both[k % SESSION_SAMPLES];
-            let lap = (k / SESSION_SAMPLES) as f64 * SESSION_SAMPLES as f64 / RATE_HZ;
-            s.update(t + lap, xs);
-            e.update_with_humeral_rotation(t + lap, xe, Some(0.3 * (0.2 * t).sin()));
+            let now = lap_time(k, *t);
+            s.update(now, xs);
+            e.update_with_humeral_rotation(now, xe, Some(0.3 * (0.2 * t).sin()));
             k += 1;
             black_box((s.correction(), e.correction()))
         });
@@ -163,12 +180,7 @@ fn shoulder(c: &mut Criterion) {
         let (t, x) = shoulder_input(k, true);
         track.push(t, x);
     }
-    for (name, mode) in [
-        ("causal", OfflineMode::Causal),
-        ("smoothed", OfflineMode::Smoothed),
-    ] {
-        g.bench_function(name, |b| b.iter(|| black_box(track.corrections(mode))));
-    }
+    offline_modes(&mut g, |mode| track.corrections(mode));
     g.finish();
 }
 
@@ -181,12 +193,7 @@ fn offline(c: &mut Criterion) {
         let (t, x) = input(k, false);
         track.push(t, x);
     }
-    for (name, mode) in [
-        ("causal", OfflineMode::Causal),
-        ("smoothed", OfflineMode::Smoothed),
-    ] {
-        g.bench_function(name, |b| b.iter(|| black_box(track.corrections(mode))));
-    }
+    offline_modes(&mut g, |mode| track.corrections(mode));
     g.finish();
 }
 

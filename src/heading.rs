@@ -38,7 +38,11 @@
 //! 1. Build an [`ElbowInput`] from the calibrated segment orientations `G_ua`, `G_fa` (world
 //!    frame, +Y up) and, if the stream has gyros, each segment's angular velocity in its own
 //!    segment frame (`calibration.mounting[i] * gyro_i`, rad/s; see [`segment_rate`]).
-//! 2. `estimator.update(t_s, &input)` with the sample's time in seconds (non-decreasing).
+//! 2. `estimator.update(t_s, &input)` with the sample's time in seconds (non-decreasing); or,
+//!    when the shoulder filter runs too, [`ElbowHeading::update_with_humeral_rotation`] with
+//!    `shoulder_rotation` (rad) of the pose with the shoulder's correction applied: with it the
+//!    filter tells the upper-arm skin's lag of axial rotation from a heading change
+//!    (docs/VALIDATION.md, section 3, under soft-tissue artefact).
 //! 3. Before kinematics: `G_fa ← estimator.forearm_correction() * G_fa` (a rotation about world
 //!    +Y by δ). Torso and upper arm are untouched.
 //!
@@ -73,6 +77,7 @@ mod constraint;
 mod elbow;
 mod linalg;
 mod offline;
+mod process;
 mod shoulder;
 mod shoulder_centre;
 mod shoulder_constraint;

@@ -8,12 +8,12 @@
 //! | [`pipeline`] | the live processing chain: samples → orientation → calibration → kinematics |
 //! | [`protocol`] | wire formats: pure incremental decoders (and the frame encoder) |
 //! | [`acquisition`] | sources (serial port, simulator, replay), health counters, the acquisition thread |
-//! | [`sim`] | the built-in simulated subject: motion script, sensor model, wire bytes |
+//! | [`sim`] | the built-in simulated subject: motion script, body geometry, skin, sensor model, wire bytes |
 //! | [`fusion`] | host-side AHRS filters turning raw gyro/accel/mag into orientation |
 //! | [`calibration`] | pose capture state machine and the mounting/heading solves |
 //! | [`setup`] | which board is which: angular rates, identify, guided sensor assignment |
 //! | [`kinematics`] | conventions, body model, forward kinematics, joint angles |
-//! | [`heading`] | magnetometer-free heading correction from the elbow's constraint; shoulder drift |
+//! | [`heading`] | magnetometer-free heading correction: the elbow's constraint, the shoulder's filter |
 //! | [`recording`] | session writer/reader, exporters, live streaming out |
 //! | [`lsl`] | Lab Streaming Layer outlet (native discovery and data protocol) |
 //! | [`config`] | the validated configuration, layered CLI > file > defaults |

@@ -22,6 +22,7 @@ use super::constraint::{
     self, COSINE, FLEXION, LAG, OFFSET, PRONATION, Pair, RATE, SKIN, STATE_LEN,
 };
 use super::linalg::{self, Matrix, Vector};
+use super::process;
 use super::{Correction, ElbowHeadingStatus, ElbowInput, Settings};
 use crate::kinematics::wrap_pi;
 
@@ -297,15 +298,14 @@ impl ElbowHeading {
         f[SKIN][SKIN] = decay;
         f[SKIN][LAG] = turn;
         let mut p = linalg::mul(&linalg::mul(&f, &self.p), &linalg::transpose(&f));
-        let q_offset = per_sqrt_min(s.offset_walk_deg_per_sqrt_min);
-        let q_rate = per_sqrt_min(s.rate_walk_deg_per_min_per_sqrt_min) / 60.0;
-        let q_axis = per_sqrt_min(s.axis_walk_deg_per_sqrt_min);
-        // Continuous white noise on the rate: the offset integrates it.
-        let qr = q_rate * q_rate;
-        p[OFFSET][OFFSET] += q_offset * q_offset * dt + qr * dt * dt * dt / 3.0;
-        p[OFFSET][RATE] += qr * dt * dt / 2.0;
-        p[RATE][OFFSET] += qr * dt * dt / 2.0;
-        p[RATE][RATE] += qr * dt;
+        process::add_drift_noise(
+            &mut p,
+            [OFFSET, RATE],
+            dt,
+            s.offset_walk_deg_per_sqrt_min,
+            s.rate_walk_deg_per_min_per_sqrt_min,
+        );
+        let q_axis = process::per_sqrt_min(s.axis_walk_deg_per_sqrt_min);
         for (i, row) in p.iter_mut().enumerate().take(COSINE + 1).skip(FLEXION) {
             row[i] += q_axis * q_axis * dt;
         }
@@ -583,11 +583,6 @@ fn world_rate(from: DQuat, to: DQuat, dt: f64) -> DVec3 {
         d = -d;
     }
     d.to_scaled_axis() / dt
-}
-
-/// A random-walk density from "standard deviation after one minute" in degrees: rad/√s.
-fn per_sqrt_min(deg: f64) -> f64 {
-    deg.to_radians() / 60f64.sqrt()
 }
 
 /// The just-calibrated covariance: δ, its rate, the axes' tilts and their cosine.

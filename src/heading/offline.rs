@@ -13,6 +13,7 @@
 use super::constraint::{LAG, OFFSET, RATE, SKIN, STATE_LEN};
 use super::elbow::{ElbowHeading, Step};
 use super::linalg::{self, Matrix, Vector};
+use super::process;
 use super::{Correction, ElbowInput, Settings};
 
 /// Which output [`ElbowHeadingTrack::corrections`] gives.
@@ -198,27 +199,13 @@ fn smooth(steps: &[Step]) -> Vec<(Vector<STATE_LEN>, Matrix<STATE_LEN>)> {
         f[OFFSET][RATE] = next.dt_s;
         f[SKIN][SKIN] = next.skin_decay;
         f[SKIN][LAG] = next.axial_turn_rad;
-        let pf = linalg::mul(&now.p_post, &linalg::transpose(&f));
-        let gain = linalg::right_solve_spd(&pf, &next.p_prior);
         let (xs_next, ps_next) = out[k + 1];
-        let dx: Vector<STATE_LEN> = std::array::from_fn(|i| xs_next[i] - next.x_prior[i]);
-        let corr = linalg::mul_vec(&gain, &dx);
-        let x: Vector<STATE_LEN> = std::array::from_fn(|i| now.x_post[i] + corr[i]);
-        let mut dp = ps_next;
-        for (row, prior) in dp.iter_mut().zip(&next.p_prior) {
-            for (v, p) in row.iter_mut().zip(prior) {
-                *v -= p;
-            }
-        }
-        let spread = linalg::mul(&linalg::mul(&gain, &dp), &linalg::transpose(&gain));
-        let mut p = now.p_post;
-        for (row, add) in p.iter_mut().zip(&spread) {
-            for (v, a) in row.iter_mut().zip(add) {
-                *v += a;
-            }
-        }
-        linalg::symmetrise(&mut p);
-        out[k] = (x, p);
+        out[k] = process::smooth_step(
+            (&now.x_post, &now.p_post),
+            &f,
+            (&next.x_prior, &next.p_prior),
+            (&xs_next, &ps_next),
+        );
     }
     out
 }

@@ -12,6 +12,7 @@ use glam::{DQuat, DVec3, DVec4};
 
 use super::Correction;
 use super::linalg::{self, Matrix, Vector};
+use super::process;
 use super::shoulder_centre::{LeverFit, SegmentMotion};
 use super::shoulder_constraint::{self as constraint, Ranges, horizontal};
 use super::shoulder_settings::{
@@ -349,12 +350,13 @@ impl ShoulderHeading {
         let mut f: Matrix<STATE_LEN> = linalg::identity();
         f[OFFSET][RATE] = dt;
         let mut p = linalg::mul(&linalg::mul(&f, &self.p), &linalg::transpose(&f));
-        let q_offset = per_sqrt_min(s.offset_walk_deg_per_sqrt_min);
-        let qr = (per_sqrt_min(s.rate_walk_deg_per_min_per_sqrt_min) / 60.0).powi(2);
-        p[OFFSET][OFFSET] += q_offset * q_offset * dt + qr * dt * dt * dt / 3.0;
-        p[OFFSET][RATE] += qr * dt * dt / 2.0;
-        p[RATE][OFFSET] += qr * dt * dt / 2.0;
-        p[RATE][RATE] += qr * dt;
+        process::add_drift_noise(
+            &mut p,
+            [OFFSET, RATE],
+            dt,
+            s.offset_walk_deg_per_sqrt_min,
+            s.rate_walk_deg_per_min_per_sqrt_min,
+        );
         self.p = p;
     }
 
@@ -648,11 +650,6 @@ fn lever_prior(s: &ShoulderSettings, model: &BodyModel) -> DVec3 {
     )
 }
 
-/// A random-walk density from "standard deviation after one minute" in degrees: rad/√s.
-fn per_sqrt_min(deg: f64) -> f64 {
-    deg.to_radians() / 60f64.sqrt()
-}
-
 /// The just-calibrated covariance of δ and its rate.
 fn prior_covariance(s: &ShoulderSettings) -> Matrix<STATE_LEN> {
     linalg::diagonal(&[
@@ -793,6 +790,28 @@ mod tests {
         f.reset();
         assert_eq!(f.correction().offset_rad, 0.0);
         assert!(!f.status().active);
+    }
+
+    /// The documented rebase keeps the corrected shoulder where it was: new headings turn
+    /// each calibrated segment by `R_Y(−Δψ_i)` (docs/CONVENTIONS.md), and rebasing by
+    /// `Δψ_upper_arm − Δψ_torso` undoes that in `G_t⁻¹ · R_Y(δ) · G_ua`.
+    #[test]
+    fn rebasing_by_the_heading_changes_keeps_the_corrected_shoulder() {
+        let mut f = ShoulderHeading::new(ShoulderSettings::DEFAULT, BodyModel::default());
+        run(&mut f, 0.0, 20.0, SWAY, false);
+        let g = input(20.0, SWAY, false);
+        let (dt, du) = (0.4, -0.9);
+        let shoulder = |f: &ShoulderHeading, torso: DQuat, upper: DQuat| {
+            torso.conjugate() * f.upper_arm_correction() * upper
+        };
+        let before = shoulder(&f, g.torso, g.upper_arm);
+        f.rebase(du - dt);
+        let after = shoulder(
+            &f,
+            DQuat::from_rotation_y(-dt) * g.torso,
+            DQuat::from_rotation_y(-du) * g.upper_arm,
+        );
+        assert!(rotation_angle(before, after) < 1e-9);
     }
 
     #[test]

@@ -11,6 +11,7 @@
 //! Owns the event list and the smoother; the filter is [`ShoulderHeading`], unchanged.
 
 use super::linalg::{self, Matrix, Vector};
+use super::process;
 use super::shoulder_filter::{OFFSET, RATE, STATE_LEN, ShoulderHeading, Step};
 use super::shoulder_settings::{ShoulderInput, ShoulderSettings};
 use super::{Correction, OfflineMode};
@@ -184,19 +185,13 @@ fn smooth(pass: &Pass) -> Vec<(Vector<STATE_LEN>, Matrix<STATE_LEN>)> {
         let (now, next) = (&steps[k], &steps[k + 1]);
         let mut f: Matrix<STATE_LEN> = linalg::identity();
         f[OFFSET][RATE] = next.dt_s;
-        let pf = linalg::mul(&now.p_post, &linalg::transpose(&f));
-        let gain = linalg::right_solve_spd(&pf, &next.p_prior);
         let (xs_next, ps_next) = out[k + 1];
-        let dx: Vector<STATE_LEN> = std::array::from_fn(|i| xs_next[i] - next.x_prior[i]);
-        let corr = linalg::mul_vec(&gain, &dx);
-        let x: Vector<STATE_LEN> = std::array::from_fn(|i| now.x_post[i] + corr[i]);
-        let dp: Matrix<STATE_LEN> =
-            std::array::from_fn(|i| std::array::from_fn(|j| ps_next[i][j] - next.p_prior[i][j]));
-        let spread = linalg::mul(&linalg::mul(&gain, &dp), &linalg::transpose(&gain));
-        let mut p: Matrix<STATE_LEN> =
-            std::array::from_fn(|i| std::array::from_fn(|j| now.p_post[i][j] + spread[i][j]));
-        linalg::symmetrise(&mut p);
-        out[k] = (x, p);
+        out[k] = process::smooth_step(
+            (&now.x_post, &now.p_post),
+            &f,
+            (&next.x_prior, &next.p_prior),
+            (&xs_next, &ps_next),
+        );
     }
     out
 }
