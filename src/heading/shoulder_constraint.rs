@@ -10,7 +10,7 @@
 //!   physiological ranges (Lehmann, Laidig, Deimel, Seel, IFAC 2020): how far outside, and how
 //!   that moves with δ.
 //!
-//! Owns the algebra only.
+//! Owns the algebra only. Must not hold state or decide when a measurement is used.
 
 use glam::{DQuat, DVec3};
 

@@ -8,7 +8,8 @@
 //! known shift inside one, and a heading reset (a measurement the steps do not record) is a
 //! barrier the backward pass does not cross.
 //!
-//! Owns the event list and the smoother; the filter is [`ShoulderHeading`], unchanged.
+//! Owns the event list and the smoother; the filter is [`ShoulderHeading`], unchanged. Must
+//! not touch I/O or the pipeline.
 
 use super::linalg::{self, Matrix, Vector};
 use super::process;
