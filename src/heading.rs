@@ -16,10 +16,21 @@
 //! the same filter over a whole recording and smooths it (forward–backward) for offline use;
 //! its causal mode reproduces the live output exactly.
 //!
-//! **Shoulder** ([`ShoulderDrift`]): the shoulder is a 3-DOF joint, no constraint fixes the
-//! torso/upper-arm heading. Its drift moves shoulder plane and rotation (elevation is measured
-//! from the vertical and is immune). The detector estimates how far it has probably gone from
-//! the elbow's measured drift and says when a heading reset (`h`) is due.
+//! **Shoulder** ([`ShoulderHeading`]): the shoulder is a 3-DOF joint, no axis fixes the
+//! torso/upper-arm heading; its drift moves shoulder plane and rotation. The filter estimates
+//! the upper arm's heading offset against the torso and its drift rate from what does see it:
+//! the **rigid constraint** (while the shoulder is still and the trunk leans or sways, both
+//! sensors turn about one world axis, whose horizontal direction fixes the heading), the
+//! **joint-centre constraint** (both sensors agree on the specific force at the glenohumeral
+//! centre, Weygers et al. 2020; only a horizontal acceleration of the centre itself carries
+//! heading information, so it speaks when the trunk moves the shoulder) and a
+//! **range-of-motion prior** (headings that would put the arm behind the back or twist it
+//! beyond its range are unlikely; Lehmann, Laidig, Deimel, Seel 2020). With none of them
+//! (arm and trunk still, or the arm moving with a quiet trunk) it extrapolates its drift rate
+//! (the rest lock: no measurement, no wandering) and its σ grows until the status says it
+//! cannot see the heading: only then should the UI ask for a heading reset (`h`).
+//! [`ShoulderHeadingTrack`] runs it over a recording, causal or smoothed (forward–backward).
+//! [`ShoulderDrift`] is the older detector that only guessed the drift from the elbow's.
 //!
 //! # Caller's contract (live, replay and offline alike)
 //!
@@ -27,7 +38,11 @@
 //! 1. Build an [`ElbowInput`] from the calibrated segment orientations `G_ua`, `G_fa` (world
 //!    frame, +Y up) and, if the stream has gyros, each segment's angular velocity in its own
 //!    segment frame (`calibration.mounting[i] * gyro_i`, rad/s; see [`segment_rate`]).
-//! 2. `estimator.update(t_s, &input)` with the sample's time in seconds (non-decreasing).
+//! 2. `estimator.update(t_s, &input)` with the sample's time in seconds (non-decreasing); or,
+//!    when the shoulder filter runs too, [`ElbowHeading::update_with_humeral_rotation`] with
+//!    `shoulder_rotation` (rad) of the pose with the shoulder's correction applied: with it the
+//!    filter tells the upper-arm skin's lag of axial rotation from a heading change
+//!    (docs/VALIDATION.md, section 3, under soft-tissue artefact).
 //! 3. Before kinematics: `G_fa ← estimator.forearm_correction() * G_fa` (a rotation about world
 //!    +Y by δ). Torso and upper arm are untouched.
 //!
@@ -35,6 +50,24 @@
 //! headings changed (heading reset `h`, or undoing one) → [`ElbowHeading::rebase`] with
 //! `Δψ_forearm − Δψ_upper_arm`, which keeps the corrected forearm where it was. No
 //! calibration → do not call it at all.
+//!
+//! # Caller's contract for the shoulder (live, replay and offline alike)
+//!
+//! Per sample, after `Calibration::apply`:
+//! 1. Build a [`ShoulderInput`] from `G_t`, `G_ua` (world frame, +Y up) and, if the stream has
+//!    them, each segment's gyro rate and accelerometer reading in its own segment frame
+//!    (`calibration.mounting[i] * v`, see [`segment_rate`]; rad/s and m/s²).
+//! 2. `shoulder.update(t_s, &input)` (times non-decreasing, seconds).
+//! 3. Before kinematics, with `R = shoulder.upper_arm_correction()` (a rotation about world +Y
+//!    by δ): `G_ua ← R · G_ua` and `G_fa ← R · G_fa` (after the elbow's own
+//!    `forearm_correction()`, in either order: turns about +Y commute), or
+//!    [`apply_heading_corrections`]. The torso is untouched.
+//!
+//! When the calibration changes: a new solve → [`ShoulderHeading::reset`]; a heading reset
+//! (`h`) → [`ShoulderHeading::heading_reset`] with `Δψ_upper_arm − Δψ_torso` (the estimate is
+//! rebased, then told the pose's heading is right to within the calibration's σ; the drift rate
+//! is kept); undoing one → [`ShoulderHeading::rebase`] with the same difference. Ask the user
+//! for `h` only when [`ShoulderHeadingStatus::cannot_see`] is true.
 //!
 //! Owns the estimators and their settings/status. Must not touch I/O, calibration state or the
 //! UI; time is injected.
@@ -44,7 +77,15 @@ mod constraint;
 mod elbow;
 mod linalg;
 mod offline;
+mod process;
 mod shoulder;
+mod shoulder_centre;
+mod shoulder_constraint;
+mod shoulder_filter;
+mod shoulder_settings;
+#[cfg(test)]
+mod shoulder_synthetic;
+mod shoulder_track;
 #[cfg(test)]
 mod synthetic;
 
@@ -59,6 +100,12 @@ use crate::kinematics::ParseNameError;
 pub use elbow::ElbowHeading;
 pub use offline::{ElbowHeadingTrack, OfflineMode};
 pub use shoulder::{ShoulderDrift, ShoulderDriftSettings, ShoulderDriftStatus};
+pub use shoulder_filter::ShoulderHeading;
+pub use shoulder_settings::{
+    ShoulderHeadingStatus, ShoulderInput, ShoulderSettings, ShoulderUpdateCounts,
+    apply_heading_corrections,
+};
+pub use shoulder_track::ShoulderHeadingTrack;
 
 /// Which heading correction the pipeline applies (`calibration.heading_correction`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -186,6 +233,22 @@ pub struct Settings {
     /// Timing mismatch between the two sensors' samples: orientation noise grows by this times
     /// the angular speed, s.
     pub timing_skew_s: f64,
+    /// Soft tissue: the fraction of each turn of the humerus about itself that the skin under
+    /// the upper-arm sensor misses (a state, learnt: the skin's turn against the bone, which
+    /// with the humerus vertical is indistinguishable from a heading change, follows it),
+    /// standard deviation before any motion, 1. The angular-rate constraints allow for this
+    /// much of the axial rate too.
+    pub skin_axial_lag: f64,
+    /// Soft tissue: the random part of the skin's turn, as a fraction of each turn of the
+    /// humerus (what a constant lag does not explain), 1.
+    pub skin_turn_noise: f64,
+    /// Soft tissue: without the humerus's axial rotation from the caller, the skin state
+    /// follows the upper-arm sensor's own turns (which also carry the trunk's turns and the
+    /// arm's path) and returns toward the bone over this time, s.
+    pub skin_memory_s: f64,
+    /// Soft tissue: rotation of the upper-arm sensor's skin about axes across the humerus
+    /// (muscle bulge, wobble), standard deviation per axis, °: orientation constraint noise.
+    pub skin_tilt_deg: f64,
     /// An axis is learned only while the joint turns about it at least this fast, °/s.
     pub joint_motion_dps: f64,
     /// Below this flexion and pronation rate the joint counts as frozen: both segments must
@@ -219,6 +282,10 @@ impl Settings {
         gyro_noise_dps: 2.0,
         gyro_relative_noise: 0.05,
         timing_skew_s: 0.005,
+        skin_axial_lag: 0.1,
+        skin_turn_noise: 0.02,
+        skin_memory_s: 120.0,
+        skin_tilt_deg: 1.0,
         joint_motion_dps: 15.0,
         rigid_joint_dps: 4.0,
         rest_rate_dps: 5.0,

@@ -10,9 +10,10 @@
 //!
 //! Owns the event list and the smoother; the filter is [`ElbowHeading`], unchanged.
 
-use super::constraint::{OFFSET, RATE, STATE_LEN};
+use super::constraint::{LAG, OFFSET, RATE, SKIN, STATE_LEN};
 use super::elbow::{ElbowHeading, Step};
 use super::linalg::{self, Matrix, Vector};
+use super::process;
 use super::{Correction, ElbowInput, Settings};
 
 /// Which output [`ElbowHeadingTrack::corrections`] gives.
@@ -27,7 +28,7 @@ pub enum OfflineMode {
 /// What happened, in order.
 #[derive(Debug, Clone, Copy)]
 enum Event {
-    Sample(f64, ElbowInput),
+    Sample(f64, ElbowInput, Option<f64>),
     Reset,
     Rebase(f64),
 }
@@ -65,7 +66,19 @@ impl ElbowHeadingTrack {
 
     /// Add one sample (same contract as [`ElbowHeading::update`]).
     pub fn push(&mut self, t_s: f64, input: ElbowInput) {
-        self.events.push(Event::Sample(t_s, input));
+        self.events.push(Event::Sample(t_s, input, None));
+    }
+
+    /// Add one sample with the humerus's axial rotation (same contract as
+    /// [`ElbowHeading::update_with_humeral_rotation`]).
+    pub fn push_with_humeral_rotation(
+        &mut self,
+        t_s: f64,
+        input: ElbowInput,
+        humeral_rotation_rad: Option<f64>,
+    ) {
+        self.events
+            .push(Event::Sample(t_s, input, humeral_rotation_rad));
     }
 
     /// A new calibration from here on (see [`ElbowHeading::reset`]).
@@ -109,8 +122,8 @@ impl ElbowHeadingTrack {
         let mut out = Vec::with_capacity(self.events.len());
         for e in &self.events {
             match *e {
-                Event::Sample(t, input) => {
-                    live.update(t, &input);
+                Event::Sample(t, input, rotation) => {
+                    live.update_with_humeral_rotation(t, &input, rotation);
                     out.push(live.correction());
                 }
                 Event::Reset => live.reset(),
@@ -147,8 +160,8 @@ fn forward(
     let (mut samples, mut shift, mut steps_seen) = (Vec::new(), 0.0, 0);
     for e in segment {
         match *e {
-            Event::Sample(t, input) => {
-                f.update(t, &input);
+            Event::Sample(t, input, rotation) => {
+                f.update_with_humeral_rotation(t, &input, rotation);
                 let n = f.steps().len();
                 if n != steps_seen {
                     steps_seen = n;
@@ -184,27 +197,15 @@ fn smooth(steps: &[Step]) -> Vec<(Vector<STATE_LEN>, Matrix<STATE_LEN>)> {
         let (now, next) = (&steps[k], &steps[k + 1]);
         let mut f: Matrix<STATE_LEN> = linalg::identity();
         f[OFFSET][RATE] = next.dt_s;
-        let pf = linalg::mul(&now.p_post, &linalg::transpose(&f));
-        let gain = linalg::right_solve_spd(&pf, &next.p_prior);
+        f[SKIN][SKIN] = next.skin_decay;
+        f[SKIN][LAG] = next.axial_turn_rad;
         let (xs_next, ps_next) = out[k + 1];
-        let dx: Vector<STATE_LEN> = std::array::from_fn(|i| xs_next[i] - next.x_prior[i]);
-        let corr = linalg::mul_vec(&gain, &dx);
-        let x: Vector<STATE_LEN> = std::array::from_fn(|i| now.x_post[i] + corr[i]);
-        let mut dp = ps_next;
-        for (row, prior) in dp.iter_mut().zip(&next.p_prior) {
-            for (v, p) in row.iter_mut().zip(prior) {
-                *v -= p;
-            }
-        }
-        let spread = linalg::mul(&linalg::mul(&gain, &dp), &linalg::transpose(&gain));
-        let mut p = now.p_post;
-        for (row, add) in p.iter_mut().zip(&spread) {
-            for (v, a) in row.iter_mut().zip(add) {
-                *v += a;
-            }
-        }
-        linalg::symmetrise(&mut p);
-        out[k] = (x, p);
+        out[k] = process::smooth_step(
+            (&now.x_post, &now.p_post),
+            &f,
+            (&next.x_prior, &next.p_prior),
+            (&xs_next, &ps_next),
+        );
     }
     out
 }
