@@ -270,6 +270,34 @@ pub struct RecordingView {
     pub error: Option<String>,
 }
 
+/// Where a replay's playhead is: what the header shows beside the session's path.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlaybackView {
+    /// Playhead, session seconds.
+    pub position_s: f64,
+    /// Last session time of the recording, s.
+    pub end_s: f64,
+    /// Speed factor (1 = real time).
+    pub speed: f64,
+    /// Paused by the operator.
+    pub paused: bool,
+    /// The playhead has reached the end.
+    pub at_end: bool,
+}
+
+impl PlaybackView {
+    /// The playhead of `clock` at wall time `wall_s`.
+    pub fn of(clock: &crate::engine::replay::ReplayClock, wall_s: f64) -> PlaybackView {
+        PlaybackView {
+            position_s: clock.position(wall_s),
+            end_s: clock.span().1,
+            speed: clock.speed(),
+            paused: clock.is_paused(),
+            at_end: clock.at_end(wall_s),
+        }
+    }
+}
+
 /// Time-stamped history of one angle for the chart.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct History {
@@ -340,6 +368,8 @@ pub struct App {
     pub log_swapped: bool,
     /// Replaying a recording (the footer offers the replay keys).
     pub replay: bool,
+    /// A replay's playhead (position, speed, paused, end), once it has begun.
+    pub playback: Option<PlaybackView>,
     /// `t` was pressed with independent headings: a second `t` calibrates, anything else not.
     pub confirm_tpose: bool,
     /// Help overlay visible.

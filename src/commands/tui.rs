@@ -13,7 +13,7 @@ use ratatui::DefaultTerminal;
 use ratatui::crossterm::event::{self, Event as TermEvent};
 
 use super::args::{MonitorArgs, describe_source};
-use crate::app::{App, Request};
+use crate::app::{App, PlaybackView, Request};
 use crate::config::Config;
 use crate::engine::EngineCommand;
 use crate::engine::command::{AssignStep, Switch};
@@ -152,7 +152,7 @@ impl Monitor {
         let now_s = self.driver.now_s();
         if let Some(r) = self.driver.replay() {
             let wall = r.wall_s();
-            self.app.source = r.replayer.status(wall);
+            self.app.playback = Some(PlaybackView::of(r.replayer.clock(), wall));
         }
         self.app.refresh(&self.driver.engine().status(now_s));
         Ok(())

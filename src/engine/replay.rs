@@ -266,7 +266,8 @@ impl Replayer {
         }
     }
 
-    /// What the header shows: `replay DIR 12.3/75.4 s ×1, paused`.
+    /// The playhead in words, `replay DIR 12.3/75.4 s ×1, paused` (the TUI's header draws
+    /// the same facts from [`ReplayClock`] as a field of their own).
     pub fn status(&self, wall_s: f64) -> String {
         let paused = if self.clock.is_paused() {
             ", paused"

@@ -1,8 +1,10 @@
-//! Header line: link (and why it is down), recording, freeze, calibration, a due shoulder
-//! heading reset, rate (of every sensor that streams, mapped or not), sensors the config does
-//! not map, source, heading mode. When the line is too narrow, whole fields are dropped, least
-//! important first, never cut mid-word; only the disconnect reason is shortened (with an
-//! ellipsis) when nothing else is left.
+//! Header line: link (and why it is down), recording, freeze, a replay's playhead (position,
+//! speed, paused, end), calibration, a due shoulder heading reset, rate (of every sensor that
+//! streams, mapped or not), sensors the config does not map, source, heading mode. When the
+//! line is too narrow, the least important field goes first: a field with shorter forms (a long
+//! source path: its last component, then that cut short; the playhead in whole seconds) takes
+//! them one by one before it is dropped, the others are dropped whole, never cut mid-word; only
+//! the disconnect reason is shortened (with an ellipsis) when nothing else is left.
 
 use ratatui::Frame;
 use ratatui::layout::Rect;
@@ -36,16 +38,93 @@ pub fn age(s: f64) -> String {
     }
 }
 
-/// One header field: its text, style and rank (0 = kept longest).
+/// One header field: its text, style and rank (0 = kept longest), and shorter forms of the
+/// text, longest first, that it takes one by one before it is dropped.
 struct Field {
     text: String,
     style: Style,
     rank: u8,
+    shorter: Vec<String>,
 }
 
-/// A field of `text` in `style` and `rank`.
+/// A field of `text` in `style` and `rank`, without shorter forms.
 fn field(text: String, style: Style, rank: u8) -> Field {
-    Field { text, style, rank }
+    Field {
+        text,
+        style,
+        rank,
+        shorter: Vec::new(),
+    }
+}
+
+/// Characters of a path's last component kept in its shortest form (`session-2026…`).
+const PATH_STEM_CHARS: usize = 12;
+
+/// The source (`simulator`, a port path, `replay DIR`), with shorter forms of a path: its
+/// last component after `…/`, then that component cut to [`PATH_STEM_CHARS`], then (a replay)
+/// without the word `replay`, which the playhead beside it says. In a replay the session
+/// outranks the rate (a recorded rate, the same throughout).
+fn source_field(app: &App) -> Field {
+    let source = app.source.as_str();
+    let (prefix, path) = match source.strip_prefix("replay ") {
+        Some(path) => ("replay ", path),
+        None => ("", source),
+    };
+    let path = path.trim_end_matches('/');
+    let (dir, last) = match path.rsplit_once('/') {
+        Some((_, last)) if !last.is_empty() => ("…/", last),
+        _ => ("", path),
+    };
+    let mut shorter = Vec::new();
+    if !dir.is_empty() {
+        shorter.push(format!("{prefix}{dir}{last}"));
+    }
+    let stem = if last.chars().count() > PATH_STEM_CHARS + 1 {
+        let stem: String = last.chars().take(PATH_STEM_CHARS).collect();
+        format!("{stem}…")
+    } else {
+        last.to_string()
+    };
+    if stem != last {
+        shorter.push(format!("{prefix}{dir}{stem}"));
+    }
+    if !prefix.is_empty() && app.playback.is_some() {
+        shorter.push(format!("{dir}{stem}"));
+    }
+    let rank = if app.replay { 4 } else { 5 };
+    Field {
+        shorter,
+        ..field(source.to_string(), Style::default(), rank)
+    }
+}
+
+/// A replay's playhead: `12.3/75.4 s ×1, paused` (`, end` once there), in whole seconds
+/// when the line is narrow (`12/75 s ×1 paused`, `75/75 s ×1 end`).
+fn playback_field(app: &App, theme: &Theme) -> Option<Field> {
+    let p = app.playback?;
+    let (pos, end, speed) = (p.position_s, p.end_s, p.speed);
+    let mut text = format!("{pos:.1}/{end:.1} s ×{speed}");
+    if p.paused {
+        text.push_str(", paused");
+    }
+    if p.at_end {
+        text.push_str(", end");
+    }
+    let state = match (p.paused, p.at_end) {
+        (_, true) => " end",
+        (true, false) => " paused",
+        (false, false) => "",
+    };
+    let short = format!("{pos:.0}/{end:.0} s ×{speed}{state}");
+    let style = if p.paused || p.at_end {
+        theme.level(Level::Warn)
+    } else {
+        Style::default()
+    };
+    Some(Field {
+        shorter: vec![short],
+        ..field(text, style, ALWAYS_RANK)
+    })
 }
 
 /// The link: its state and protocol, or why it is down.
@@ -92,12 +171,14 @@ fn calibration_field(app: &App, theme: &Theme) -> Field {
 /// The fields in display order.
 fn fields(app: &App, theme: &Theme) -> Vec<Field> {
     let rate = format!("{:.0} Hz", app.link.total_rate_hz + 0.0);
-    let mut v = vec![
-        field("armcap".into(), theme.accent(), 7),
-        field(app.source.clone(), Style::default(), 5),
-        link_field(app, theme),
-        field(rate, Style::default(), 4),
-    ];
+    let mut v = vec![field("armcap".into(), theme.accent(), 7), source_field(app)];
+    v.extend(playback_field(app, theme));
+    v.push(link_field(app, theme));
+    v.push(field(
+        rate,
+        Style::default(),
+        if app.replay { 5 } else { 4 },
+    ));
     if !app.unmapped.is_empty() {
         let text = format!("{} unmapped", app.unmapped.len());
         v.push(field(text, theme.level(Level::Warn), 2));
@@ -141,19 +222,25 @@ fn width(fields: &[Field]) -> usize {
     text + SEP.chars().count() * fields.len().saturating_sub(1)
 }
 
-/// Ranks that are never dropped before the link text has been shortened: link, REC, FROZEN.
+/// Ranks that are never dropped before the link text has been shortened: link, REC, FROZEN,
+/// a replay's playhead.
 const ALWAYS_RANK: u8 = 1;
 /// The link text is not shortened below this many characters while REC/FROZEN could go.
 const MIN_LINK_CHARS: usize = 16;
 
-/// Drop whole fields of rank above `keep`, least important first, while the line is too wide.
+/// Shorten, then drop, fields of rank above `keep`, least important first, while the line is
+/// too wide: a field takes its shorter forms one by one before it goes.
 fn drop_above(v: &mut Vec<Field>, keep: u8, max: usize) {
     while width(v) > max {
         let worst = v.iter().map(|f| f.rank).filter(|r| *r > keep).max();
         let Some(i) = worst.and_then(|w| v.iter().rposition(|f| f.rank == w)) else {
             return;
         };
-        v.remove(i);
+        if v[i].shorter.is_empty() {
+            v.remove(i);
+        } else {
+            v[i].text = v[i].shorter.remove(0);
+        }
     }
 }
 
@@ -232,6 +319,62 @@ mod tests {
         let t = texts(&app, 20);
         assert_eq!(t.len(), 1, "{t:?}");
         assert!(t[0].starts_with("disconn") && t[0].ends_with('…'), "{t:?}");
+    }
+
+    #[test]
+    fn a_replay_keeps_its_playhead_and_shortens_the_path_before_dropping_it() {
+        let mut app = App::default();
+        app.link.state = "connected".into();
+        app.link.protocol = "frame".into();
+        app.calibration.heading_mode = "independent".into();
+        app.source = "replay recordings/session-20260101T120000123".into();
+        app.replay = true;
+        app.playback = Some(crate::app::PlaybackView {
+            position_s: 12.34,
+            end_s: 75.4,
+            speed: 1.0,
+            paused: true,
+            at_end: false,
+        });
+        let mut sources = Vec::new();
+        for w in (20..=200).rev() {
+            let t = texts(&app, w);
+            assert!(width_of(&t) <= w, "{w}: {t:?}");
+            if w >= 40 {
+                assert!(
+                    t.iter()
+                        .any(|f| f == "12.3/75.4 s ×1, paused" || f == "12/75 s ×1 paused"),
+                    "{w}: {t:?}"
+                );
+            }
+            if let Some(f) = t.iter().find(|f| f.contains("session-")) {
+                if sources.last() != Some(f) {
+                    sources.push(f.clone());
+                }
+            }
+        }
+        assert_eq!(
+            sources,
+            [
+                "replay recordings/session-20260101T120000123",
+                "replay …/session-20260101T120000123",
+                "replay …/session-2026…",
+                "…/session-2026…"
+            ]
+        );
+        assert_eq!(
+            texts(&app, 40),
+            ["12.3/75.4 s ×1, paused", "connected frame"]
+        );
+        assert_eq!(texts(&app, 36), ["12/75 s ×1 paused", "connected frame"]);
+        app.playback = app.playback.map(|p| crate::app::PlaybackView {
+            position_s: 75.4,
+            at_end: true,
+            ..p
+        });
+        let t = texts(&app, 80);
+        assert!(t.contains(&"75.4/75.4 s ×1, paused, end".into()), "{t:?}");
+        assert_eq!(texts(&app, 40), ["75/75 s ×1 end", "connected frame"]);
     }
 
     fn width_of(t: &[String]) -> usize {

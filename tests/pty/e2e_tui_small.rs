@@ -1,7 +1,8 @@
 //! End to end on small terminals and with operator mistakes: the real binary in a real
 //! pseudo-terminal. `l` swaps the log in at 80×24, every sensor keeps a row at 40×12, `t` with
 //! independent headings asks before it captures, a stock teapot sketch on a real pty says that
-//! the other segments need the armcap firmware, and a replay's footer offers the replay keys.
+//! the other segments need the armcap firmware, a replay's footer offers the replay keys, and a
+//! replay of the TUI's own recording keeps position, speed, pause and end in the header.
 
 use std::io::Write;
 use std::sync::Arc;
@@ -123,5 +124,64 @@ fn a_config_that_maps_only_the_torso_says_why_there_are_no_angles_and_c_is_refus
         "not calibrating: nothing mapped to upper_arm, forearm",
         WAIT,
     );
+    quit(tui);
+}
+
+/// The playhead field of a header line: position and end, s (`12.3/75.4 s ×1, paused`).
+fn playhead(header: &str) -> Option<(f64, f64)> {
+    header.split(" │ ").find_map(|f| {
+        let (shown, rest) = f.trim().split_once(' ')?;
+        if !rest.starts_with("s ×") {
+            return None;
+        }
+        let (at, end) = shown.split_once('/')?;
+        Some((at.parse().ok()?, end.parse().ok()?))
+    })
+}
+
+#[test]
+fn at_80x24_a_replay_of_the_tuis_own_recording_shows_position_speed_pause_and_end() {
+    let work = tempfile::tempdir().expect("tempdir");
+    // Recorded as an operator does: `r`, a few seconds, `r`, into `recordings/session-<UTC>`.
+    let mut live = TuiPty::spawn_in(work.path(), 80, 24, &["--port", "sim"]);
+    live.wait_for("connected", WAIT);
+    live.press(b"r");
+    live.wait_for("● REC 00:04", WAIT);
+    live.press(b"r");
+    live.wait_until("the recording to stop", WAIT, |t| !t.contains("● REC"));
+    quit(live);
+    let names: Vec<String> = std::fs::read_dir(work.path().join("recordings"))
+        .expect("recordings/")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names.len() == 1 && names[0].starts_with("session-20"),
+        "{names:?}"
+    );
+    let session = format!("recordings/{}", names[0]);
+    let mut tui = TuiPty::spawn_in(work.path(), 80, 24, &["--replay", &session]);
+    let header = |t: &str| t.lines().next().unwrap_or_default().to_string();
+    let text = tui.wait_until("the playhead in the header", WAIT, |t| {
+        playhead(&header(t)).is_some()
+    });
+    let top = header(&text);
+    assert!(
+        top.contains("…/session-20") && top.contains(" s ×1"),
+        "the path shortened, the playhead and speed kept: {top}"
+    );
+    let (at, end) = playhead(&top).expect("playhead");
+    assert!(at <= end && end > 3.5, "{top}");
+    tui.press(b"p");
+    tui.wait_until("paused in the header", WAIT, |t| {
+        header(t).contains(", paused")
+    });
+    tui.press(b"+");
+    tui.wait_until("×2 in the header", WAIT, |t| header(t).contains(" s ×2"));
+    tui.press(b"p");
+    let text = tui.wait_until("the end in the header", WAIT, |t| {
+        header(t).contains(", end") && !header(t).contains("paused")
+    });
+    let (at, end) = playhead(&header(&text)).expect("playhead");
+    assert!((at - end).abs() < 0.05, "{}", header(&text));
     quit(tui);
 }

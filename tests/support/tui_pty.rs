@@ -40,6 +40,22 @@ impl TuiPty {
     /// Start `armcap ARGS` at `cols`×`rows`, with an empty XDG config home as working
     /// directory; `config` text, if any, is written there and passed as `--config`.
     pub fn spawn(cols: u16, rows: u16, args: &[&str], config: Option<&str>) -> TuiPty {
+        Self::spawn_with(cols, rows, args, config, None)
+    }
+
+    /// [`TuiPty::spawn`] without a config, in working directory `cwd` (which outlives the
+    /// program: what it writes there, e.g. `recordings/`, stays for the test to read).
+    pub fn spawn_in(cwd: &std::path::Path, cols: u16, rows: u16, args: &[&str]) -> TuiPty {
+        Self::spawn_with(cols, rows, args, None, Some(cwd))
+    }
+
+    fn spawn_with(
+        cols: u16,
+        rows: u16,
+        args: &[&str],
+        config: Option<&str>,
+        cwd: Option<&std::path::Path>,
+    ) -> TuiPty {
         let size = PtySize {
             rows,
             cols,
@@ -62,7 +78,7 @@ impl TuiPty {
         }
         cmd.env("XDG_CONFIG_HOME", home.path());
         cmd.env("TERM", "xterm-256color");
-        cmd.cwd(home.path());
+        cmd.cwd(cwd.unwrap_or(home.path()));
         let child = pair.slave.spawn_command(cmd).expect("spawn armcap");
         drop(pair.slave);
         let mut reader = pair.master.try_clone_reader().expect("reader");
