@@ -223,7 +223,14 @@ fn stream(
             }
             pending.drain(..n);
             sent += n as u64;
-            dropped += trim_backlog(&mut pending, last_byte != 0, BACKLOG_CAP) as u64;
+            let cut = trim_backlog(&mut pending, last_byte != 0, BACKLOG_CAP) as u64;
+            if cut > 0 && dropped == 0 {
+                eprintln!(
+                    "armcap: nobody is reading: dropping whole frames beyond {} KiB held back",
+                    BACKLOG_CAP / 1024
+                );
+            }
+            dropped += cut;
         }
         if duration_s.is_some_and(|d| now_s >= d) {
             break;
