@@ -1,12 +1,13 @@
 //! Per-sensor and per-link health accounting, shared by the TUI and the headless monitor.
 //!
-//! Owns the definitions of "lost", "invalid", "frozen", "stale", "settling" and the rate and
-//! jitter estimates. Pure and time-injected: every call takes `now_s` (seconds on the same
-//! monotonic clock as [`super::TimedSample::host_time_s`]). Must not touch I/O, threads or clocks.
+//! Owns the definitions of "lost", "backlog", "invalid", "frozen", "stale", "settling" and the
+//! rate and jitter estimates. Pure and time-injected: every call takes `now_s` (seconds on the
+//! same monotonic clock as [`super::TimedSample::host_time_s`]). Must not touch I/O, threads or
+//! clocks.
 
 use std::collections::{BTreeMap, VecDeque};
 
-use super::{Event, LinkSnapshot, TimedSample};
+use super::{Event, LinkSnapshot, LinkState, TimedSample};
 use crate::protocol::{Message, Sample, SampleFlags, SensorStatus, Seq, SeqStep, SeqTracker};
 
 /// Thresholds of the health tracker.
@@ -52,6 +53,11 @@ mod status_state {
     /// Sensor failed.
     pub const ERROR: u8 = 4;
 }
+
+mod backlog;
+
+pub use backlog::BACKLOG_BEHIND_S;
+use backlog::{Arrival, Backlog, ConnectPhase};
 
 /// A device time this far behind the newest one is a reordered sample, not a reboot, µs.
 const REORDER_TOLERANCE_US: u32 = 1_000_000;
@@ -110,8 +116,12 @@ pub struct SensorHealth {
     pub device_rate_hz: Option<f64>,
     /// Standard deviation of the sample interval over the window, ms (device clock if any).
     pub jitter_ms: Option<f64>,
-    /// Samples missing according to the per-sensor sequence (wrap-aware; not across reboots).
+    /// Samples missing according to the per-sensor sequence (wrap-aware; not across reboots;
+    /// counted from the first live sample of a connection, not inside a backlog).
     pub lost: u64,
+    /// Samples (of `samples`) that arrived in a connect backlog: buffered before the port was
+    /// opened, device times far behind ([`backlog`]).
+    pub backlog: u64,
     /// Samples with NaN/inf values, a zero quaternion or a norm error above the threshold.
     pub invalid: u64,
     /// Largest finite `| |q| − 1 |` seen.
@@ -137,17 +147,21 @@ pub struct HealthSnapshot {
     pub sensors: Vec<SensorHealth>,
 }
 
-/// One entry of the rate window: receive time and unwrapped device time, s.
+/// One entry of the rate window: receive time, unwrapped device time and host time minus
+/// device time (the least delay seen so far: far above the newest in a backlog), s.
 #[derive(Clone, Copy, Debug)]
 struct Tick {
     rx_s: f64,
     dev_s: Option<f64>,
+    behind_s: Option<f64>,
 }
 
 #[derive(Clone, Debug, Default)]
 struct SensorTracker {
     samples: u64,
     lost: u64,
+    backlog: u64,
+    connect: ConnectPhase,
     invalid: u64,
     norm_error_max: f64,
     last_norm_error: Option<f64>,
@@ -175,6 +189,10 @@ pub struct HealthTracker {
     settle_until_s: Option<f64>,
     seen_hello: bool,
     last_uptime_ms: Option<u32>,
+    /// The link's lost frames when the current connection began (its own count starts there).
+    link_lost_at_connect: u64,
+    /// Link frames lost inside connect backlogs: earlier connections, this one.
+    link_backlog_lost: (u64, u64),
 }
 
 impl HealthTracker {
@@ -196,16 +214,45 @@ impl HealthTracker {
         match ev {
             Event::Sample(s) => self.on_sample(s, now_s),
             Event::Device(m) => self.on_message(m, now_s),
-            Event::Stats(l) => self.link = Some(l.clone()),
+            Event::Stats(l) => {
+                for t in self.sensors.values_mut() {
+                    t.connect.on_link_report(l.stats.lost_frames);
+                }
+                self.link = Some(l.clone());
+            }
+            Event::Link(LinkState::Connected { .. }) => self.on_connected(),
             Event::Link(_) | Event::CaptureStarted { .. } | Event::CaptureStopped => {}
         }
+    }
+
+    /// A (re)connection: its first samples may be a backlog again.
+    fn on_connected(&mut self) {
+        for t in self.sensors.values_mut() {
+            t.connect = ConnectPhase::default();
+        }
+        let (before, this) = self.link_backlog_lost;
+        self.link_backlog_lost = (before + this, 0);
+        self.link_lost_at_connect = self.link.as_ref().map_or(0, |l| l.stats.lost_frames);
     }
 
     /// Account one sample received at `now_s`.
     pub fn on_sample(&mut self, ts: &TimedSample, now_s: f64) {
         let st = self.settings;
         let t = self.sensors.entry(ts.sample.sensor_id).or_default();
-        t.record(&ts.sample, now_s, &st);
+        let Some(b) = t.record(ts, now_s, &st) else {
+            return;
+        };
+        // The link's gaps up to its first report after the first live sample were the backlog's.
+        let latest = self.link.as_ref().map(|l| l.stats.lost_frames);
+        if let Some(lost) = b.link_lost_frames.or(latest) {
+            let this = lost.saturating_sub(self.link_lost_at_connect);
+            self.link_backlog_lost.1 = self.link_backlog_lost.1.max(this);
+        }
+    }
+
+    /// Link frames lost inside connect backlogs (the link's `lost_frames` includes them).
+    pub fn link_backlog_lost_frames(&self) -> u64 {
+        self.link_backlog_lost.0 + self.link_backlog_lost.1
     }
 
     /// Account a non-sample message (HELLO starts settling, STATUS updates device state).
@@ -275,7 +322,11 @@ fn check_values(s: &Sample, max_norm_error: f64) -> (Option<f64>, bool) {
 }
 
 impl SensorTracker {
-    fn record(&mut self, s: &Sample, now_s: f64, st: &HealthSettings) {
+    /// Account one sample taken at `now_s`; returns the backlog its connection began with,
+    /// once this sample shows the stream is live.
+    fn record(&mut self, ts: &TimedSample, now_s: f64, st: &HealthSettings) -> Option<Backlog> {
+        let s = &ts.sample;
+        let samples_before = self.samples;
         self.samples += 1;
         let (norm_err, invalid) = check_values(s, st.max_norm_error);
         if let Some(e) = norm_err {
@@ -284,15 +335,44 @@ impl SensorTracker {
         self.last_norm_error = norm_err;
         self.last_invalid = invalid;
         self.invalid += u64::from(invalid);
-        let rebooted = self.advance_clock(s.device_time_us);
+        let (rebooted, own_us) = self.advance_clock(s.device_time_us);
+        let lost_before = self.lost;
         self.count_lost(s.seq, rebooted);
         if !invalid {
             self.track_frozen(s.quat_wxyz, now_s);
         }
         self.flag_settling = s.flags.has(SampleFlags::SETTLING);
         self.last_rx_s = Some(now_s);
+        let own_s = own_us.map(|u| u as f64 / US_PER_S);
+        let behind_s = own_s.map(|d| ts.host_time_s - d);
+        self.push_tick(now_s, behind_s, st);
+        let (Some(dev_s), Some(offset_s)) = (own_s, behind_s) else {
+            self.connect.end();
+            return None;
+        };
+        let arrival = Arrival {
+            rx_s: now_s,
+            dev_s,
+            offset_s,
+            samples_before,
+            lost_before,
+            lost_with: self.lost,
+        };
+        let found = self.connect.observe(arrival)?;
+        // Loss counting starts from the first live sample; the burst is counted apart.
+        self.backlog += found.samples;
+        self.lost = self.lost.saturating_sub(found.lost);
+        Some(found)
+    }
+
+    /// Add a tick at `now_s` to the rate window and drop those older than the window.
+    fn push_tick(&mut self, now_s: f64, behind_s: Option<f64>, st: &HealthSettings) {
         let dev_s = self.dev_clock.map(|(_, u)| u as f64 / US_PER_S);
-        self.window.push_back(Tick { rx_s: now_s, dev_s });
+        self.window.push_back(Tick {
+            rx_s: now_s,
+            dev_s,
+            behind_s,
+        });
         while self
             .window
             .front()
@@ -302,24 +382,30 @@ impl SensorTracker {
         }
     }
 
-    /// Unwrap the device clock; `true` if it jumped backwards (reboot: forget sequences).
-    fn advance_clock(&mut self, t_us: Option<u32>) -> bool {
-        let Some(t) = t_us else { return false };
+    /// Unwrap the device clock: `true` if it jumped backwards (reboot: forget sequences), and
+    /// this sample's own unwrapped time (behind the newest for a reordered one), µs.
+    fn advance_clock(&mut self, t_us: Option<u32>) -> (bool, Option<u64>) {
+        let Some(t) = t_us else {
+            return (false, None);
+        };
         match self.dev_clock {
             Some((raw, u)) if t.wrapping_sub(raw) < 1 << 31 => {
-                self.dev_clock = Some((t, u + u64::from(t.wrapping_sub(raw))));
-                false
+                let own = u + u64::from(t.wrapping_sub(raw));
+                self.dev_clock = Some((t, own));
+                (false, Some(own))
             }
             // Slightly behind the newest: a reordered sample, not a reboot.
-            Some((raw, _)) if raw.wrapping_sub(t) <= REORDER_TOLERANCE_US => false,
+            Some((raw, u)) if raw.wrapping_sub(t) <= REORDER_TOLERANCE_US => {
+                (false, u.checked_sub(u64::from(raw.wrapping_sub(t))))
+            }
             Some(_) => {
                 self.dev_clock = Some((t, u64::from(t)));
                 self.window.clear();
-                true
+                (true, Some(u64::from(t)))
             }
             None => {
                 self.dev_clock = Some((t, u64::from(t)));
-                false
+                (false, Some(u64::from(t)))
             }
         }
     }
@@ -385,6 +471,7 @@ impl SensorTracker {
             device_rate_hz,
             jitter_ms,
             lost: self.lost,
+            backlog: self.backlog,
             invalid: self.invalid,
             norm_error_max: self.norm_error_max,
             last_norm_error: self.last_norm_error,
@@ -395,13 +482,23 @@ impl SensorTracker {
         }
     }
 
-    /// Host rate, device rate and interval jitter over the ticks still inside the window.
+    /// Host rate, device rate and interval jitter over the ticks still inside the window, less
+    /// those far behind the least delayed one (a backlog's: their device times would stretch
+    /// the span over the samples the device dropped while nobody read).
     fn rates(&self, now_s: f64, st: &HealthSettings) -> (f64, Option<f64>, Option<f64>) {
-        let ticks: Vec<Tick> = self
-            .window
-            .iter()
-            .copied()
-            .filter(|t| t.rx_s >= now_s - st.rate_window_s)
+        let recent = || {
+            self.window
+                .iter()
+                .copied()
+                .filter(|t| t.rx_s >= now_s - st.rate_window_s)
+        };
+        let least = recent().filter_map(|t| t.behind_s).reduce(f64::min);
+        let ticks: Vec<Tick> = recent()
+            .filter(|t| {
+                t.behind_s
+                    .zip(least)
+                    .is_none_or(|(b, l)| b - l <= BACKLOG_BEHIND_S)
+            })
             .collect();
         let (Some(first), Some(last)) = (ticks.first(), ticks.last()) else {
             return (0.0, None, None);
@@ -495,6 +592,63 @@ mod tests {
         assert!((s.device_rate_hz.expect("dev") - 100.0).abs() < 1e-6);
         assert!(s.jitter_ms.expect("jitter") < 1e-6);
         assert_eq!(s.state, SensorState::Ok);
+    }
+
+    /// A device streaming at 100 Hz since 20 s before the port was opened: the OS kept its
+    /// first 128 samples, it dropped the next 1752 while nobody read and kept the 120 after
+    /// them; then the live stream, which loses one sample (2100). Host times through the real
+    /// timebase; a link report every 10 samples, counting the gaps as a frame decoder does.
+    #[test]
+    fn a_connect_backlog_is_counted_apart_and_neither_loss_nor_a_rate() {
+        let mut h = HealthTracker::new(HealthSettings::DEFAULT);
+        let mut tb = crate::acquisition::timebase::Timebase::new();
+        h.on_event(&Event::Link(LinkState::Connected { path: "p".into() }), 0.1);
+        let report = |lost_frames| {
+            Event::Stats(LinkSnapshot {
+                state: LinkState::Connected { path: "p".into() },
+                stats: crate::protocol::LinkStats {
+                    lost_frames,
+                    ..Default::default()
+                },
+                reconnects: 0,
+                paused: false,
+                protocol: crate::protocol::Protocol::Frame,
+            })
+        };
+        let seqs = (0..128).chain(1880..2100).chain(2101..2300);
+        let (mut link_lost, mut now, mut rate_after_drain) = (0, 0.0, None);
+        for (n, i) in seqs.enumerate() {
+            let t_us = i * 10_000;
+            let dev_s = f64::from(i) * 0.01;
+            // The backlog drains in 25 ms from t = 0.1 s; then samples arrive as made.
+            now = if i < 2000 {
+                0.1 + n as f64 * 1e-4
+            } else {
+                dev_s - 19.875
+            };
+            let mut ts = sample(0, i, t_us, turning(i));
+            ts.host_time_s = tb.map(t_us, now);
+            h.on_sample(&ts, now);
+            link_lost += u64::from(i == 1880) * 1752 + u64::from(i == 2101);
+            if n % 10 == 9 {
+                h.on_event(&report(link_lost), now);
+            }
+            if i == 2050 {
+                rate_after_drain = h.sensor(0, now).and_then(|s| s.device_rate_hz);
+            }
+        }
+        let s = h.sensor(0, now).expect("sensor");
+        assert_eq!(s.samples, 128 + 220 + 199);
+        assert_eq!(s.lost, 1, "only the live loss");
+        assert!((200..=248).contains(&s.backlog), "{}", s.backlog);
+        assert_eq!(h.link_backlog_lost_frames(), 1752);
+        let rate = rate_after_drain.expect("rate");
+        assert!(
+            (rate - 100.0).abs() < 1.0,
+            "0.5 s after the drain: {rate} Hz"
+        );
+        let rate = s.device_rate_hz.expect("rate");
+        assert!((rate - 100.0).abs() < 1.0, "{rate} Hz");
     }
 
     #[test]

@@ -117,8 +117,10 @@ pub struct LinkStatus {
     pub framing_errors: u64,
     /// Parse errors.
     pub parse_errors: u64,
-    /// Frames lost (link sequence gaps).
+    /// Frames lost (link sequence gaps), not counting those inside a connect backlog.
     pub lost_frames: u64,
+    /// Frames missing inside a connect backlog (the device dropped them while nobody read).
+    pub backlog_lost_frames: u64,
     /// Reconnections.
     pub reconnects: u64,
     /// The wire protocol the decoder speaks (`auto` while sniffing); `None` before the first
@@ -142,8 +144,10 @@ pub struct SensorStatus {
     /// receive rate (one estimate for every reader).
     #[serde(serialize_with = "round2")]
     pub rate_hz: f64,
-    /// Samples lost (sequence gaps).
+    /// Samples lost (sequence gaps), counted from the first live sample of a connection.
     pub lost: u64,
+    /// Samples that arrived in a connect backlog (buffered before the port was opened).
+    pub backlog: u64,
     /// Invalid samples.
     pub invalid: u64,
     /// Age of the latest sample, ms.

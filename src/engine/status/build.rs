@@ -21,7 +21,11 @@ impl Engine {
         let p = self.pipeline();
         Status {
             t: now_s,
-            link: link_status(self.source_label(), self.link()),
+            link: link_status(
+                self.source_label(),
+                self.link(),
+                self.health().link_backlog_lost_frames(),
+            ),
             sensors: Keyed(sensor_statuses(self, now_s)),
             calibration: calibration_status(self, now_s),
             angles: p.output().map(|o| measured_angles(now_s, &o)),
@@ -45,7 +49,13 @@ impl Engine {
     }
 }
 
-fn link_status(source: &str, l: Option<&crate::acquisition::LinkSnapshot>) -> LinkStatus {
+/// The link from its latest report; `backlog_lost` of its lost frames were inside a connect
+/// backlog.
+fn link_status(
+    source: &str,
+    l: Option<&crate::acquisition::LinkSnapshot>,
+    backlog_lost: u64,
+) -> LinkStatus {
     let s = l.map(|l| l.stats).unwrap_or_default();
     LinkStatus {
         source: source.to_string(),
@@ -64,7 +74,8 @@ fn link_status(source: &str, l: Option<&crate::acquisition::LinkSnapshot>) -> Li
         crc_errors: s.crc_errors,
         framing_errors: s.framing_errors,
         parse_errors: s.parse_errors,
-        lost_frames: s.lost_frames,
+        lost_frames: s.lost_frames.saturating_sub(backlog_lost),
+        backlog_lost_frames: backlog_lost,
         reconnects: l.map_or(0, |l| l.reconnects),
         protocol: l.map(|l| l.protocol),
         paused: l.is_some_and(|l| l.paused),
@@ -89,6 +100,7 @@ fn sensor_statuses(e: &Engine, now_s: f64) -> Vec<(String, SensorStatus)> {
                 // The device clock gives the true rate; host receive times are bursty.
                 rate_hz: h.device_rate_hz.unwrap_or(h.rate_hz),
                 lost: h.lost,
+                backlog: h.backlog,
                 invalid: h.invalid,
                 age_ms: h.age_s.map(|a| a * 1e3),
                 norm_error_max: h.norm_error_max,
