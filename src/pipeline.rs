@@ -3,7 +3,7 @@
 //! body.
 //!
 //! One `Pipeline` serves live, replay and every offline run, inside the session engine. The
-//! sensors are slots keyed by their segment of the body; each tracked arm is an [`ArmChain`]
+//! sensors are slots keyed by their segment of the body; each tracked arm is an `ArmChain`
 //! over three of them (the torso's shared), with its own heading correction: with
 //! `calibration.heading_correction = elbow` each forearm's heading is corrected from its
 //! elbow's constraint before kinematics ([`crate::heading`], bookkeeping in

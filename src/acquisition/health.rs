@@ -120,7 +120,7 @@ pub struct SensorHealth {
     /// counted from the first live sample of a connection, not inside a backlog).
     pub lost: u64,
     /// Samples (of `samples`) that arrived in a connect backlog: buffered before the port was
-    /// opened, device times far behind ([`backlog`]).
+    /// opened, device times far behind (see the backlog module).
     pub backlog: u64,
     /// Samples with NaN/inf values, a zero quaternion or a norm error above the threshold.
     pub invalid: u64,

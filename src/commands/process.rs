@@ -75,7 +75,7 @@ pub struct ProcessArgs {
     #[arg(long, value_name = "right|left", conflicts_with = "arms")]
     pub side: Option<Side>,
     /// Instrumented arms of a CSV input: right, left or both (sensor names `upper_arm_right`,
-    /// …, or the ids of a five-entry [[sensor]] map). A session directory says its own (take one
+    /// …, or the ids of a five-entry `[[sensor]]` map). A session directory says its own (take one
     /// arm of it with --side).
     #[arg(long, value_enum)]
     pub arms: Option<Arms>,

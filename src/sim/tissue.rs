@@ -160,7 +160,7 @@ struct Tone {
     phase_rad: f64,
 }
 
-/// The seeded wobble tones of both arm sensors: [sensor][axis][tone].
+/// The seeded wobble tones of both arm sensors: `[sensor][axis][tone]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Wobble {
     tones: [[[Tone; WOBBLE_TONES]; 3]; 2],
