@@ -16,8 +16,9 @@ pub use encode::{
 
 pub use wireless::{
     BATTERY_UNKNOWN, BOARD_STATUS_LEN, BoardLink, BoardStatus, BoardTag, FORWARD_HEADER_LEN,
-    Forwarded, MAX_FORWARDED_FRAME, RSSI_UNKNOWN, SEND_TO_HEADER_LEN, WIRELESS_LAYOUT_V1,
-    encode_board_status, encode_forward, encode_send_to, frame_bytes,
+    FORWARD_HEADER_LEN_V2, ForwardVia, Forwarded, MAX_FORWARDED_FRAME, MAX_HOST_FORWARDED_FRAME,
+    RSSI_UNKNOWN, SEND_TO_HEADER_LEN, WIRELESS_LAYOUT_V1, WIRELESS_LAYOUT_V2, encode_board_status,
+    encode_forward, encode_host_forward, encode_send_to, frame_bytes,
 };
 
 use super::{
@@ -417,6 +418,13 @@ pub fn decode_frame(enc: &[u8]) -> Result<RawFrame, FrameError> {
         link_seq: u16::from_le_bytes([dec[2], dec[3]]),
         payload: dec[4..n - 2].to_vec(),
     })
+}
+
+/// Decode one chunk (COBS bytes without the delimiter) into `dec`, the frame's decoded bytes
+/// (`proto`, type, `link_seq`, payload, CRC), checking length and CRC; no allocation when
+/// `dec` has room. The `proto` byte is not checked.
+pub fn decode_frame_into(enc: &[u8], dec: &mut Vec<u8>) -> Result<(), FrameError> {
+    check_chunk(enc, dec)
 }
 
 /// COBS-decode `enc` into `dec` and check length and CRC.

@@ -17,6 +17,13 @@ use std::collections::HashMap;
 
 /// Layout version of the three wireless payloads.
 pub const WIRELESS_LAYOUT_V1: u8 = 1;
+/// FORWARD layout 2 (made by armcap itself, never by a dongle): layout 1 plus one byte, `via`,
+/// saying what received the inner frame and so which clock `rx_us` is on.
+pub const WIRELESS_LAYOUT_V2: u8 = 2;
+/// FORWARD header length in layout 2.
+pub const FORWARD_HEADER_LEN_V2: usize = FORWARD_HEADER_LEN + 1;
+/// Largest board frame (decoded) a layout-2 FORWARD carries.
+pub const MAX_HOST_FORWARDED_FRAME: usize = MAX_PAYLOAD - FORWARD_HEADER_LEN_V2;
 /// BOARD_STATUS payload length in layout 1.
 pub const BOARD_STATUS_LEN: usize = 16;
 /// FORWARD header length in layout 1 (where the inner frame starts).
@@ -53,6 +60,8 @@ const BS_DROPPED: usize = 12;
 /// FORWARD only: RSSI and the dongle's receive time after the MAC.
 const AT_RSSI: usize = AT_MAC + MAC_LEN;
 const AT_RX_US: usize = AT_RSSI + 1;
+/// FORWARD layout 2: the `via` byte after the receive time.
+const AT_VIA: usize = AT_RX_US + 4;
 
 /// A board behind a dongle: its ESP-NOW MAC address, in transmission order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -61,6 +70,64 @@ pub struct BoardTag(pub [u8; 6]);
 impl BoardTag {
     /// SEND_TO to this tag goes to every board the dongle has heard.
     pub const BROADCAST: BoardTag = BoardTag([0xFF; 6]);
+
+    /// The tag of a board heard on a UDP socket: its IPv4 address, then its port big-endian.
+    pub fn from_ipv4(addr: std::net::SocketAddrV4) -> BoardTag {
+        let [a, b, c, d] = addr.ip().octets();
+        let [p, q] = addr.port().to_be_bytes();
+        BoardTag([a, b, c, d, p, q])
+    }
+
+    /// The UDP address a tag made by [`BoardTag::from_ipv4`] stands for.
+    pub fn to_ipv4(self) -> std::net::SocketAddrV4 {
+        let [a, b, c, d, p, q] = self.0;
+        std::net::SocketAddrV4::new(
+            std::net::Ipv4Addr::new(a, b, c, d),
+            u16::from_be_bytes([p, q]),
+        )
+    }
+}
+
+/// What received a forwarded frame, and so which clock its `rx_us` is on (FORWARD layout 2;
+/// layout 1 is always [`ForwardVia::Radio`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ForwardVia {
+    /// 0: a dongle's radio (ESP-NOW); `rx_us` is the dongle's clock, the tag the board's MAC.
+    Radio,
+    /// 1: armcap's own UDP socket; `rx_us` is session time in µs, the tag the sender's IPv4
+    /// address and port ([`BoardTag::from_ipv4`]).
+    HostUdp,
+    /// 2: one of armcap's serial ports; `rx_us` is session time in µs, the tag the port's index
+    /// in its last byte.
+    HostSerial,
+    /// A code this reader does not know.
+    Other(u8),
+}
+
+impl ForwardVia {
+    /// The `via` byte.
+    pub fn byte(self) -> u8 {
+        match self {
+            ForwardVia::Radio => 0,
+            ForwardVia::HostUdp => 1,
+            ForwardVia::HostSerial => 2,
+            ForwardVia::Other(n) => n,
+        }
+    }
+
+    fn from_byte(b: u8) -> ForwardVia {
+        match b {
+            0 => ForwardVia::Radio,
+            1 => ForwardVia::HostUdp,
+            2 => ForwardVia::HostSerial,
+            n => ForwardVia::Other(n),
+        }
+    }
+
+    /// True if `rx_us` is on the session clock (armcap received the frame itself).
+    pub fn is_host(self) -> bool {
+        matches!(self, ForwardVia::HostUdp | ForwardVia::HostSerial)
+    }
 }
 
 impl std::fmt::Display for BoardTag {
@@ -139,6 +206,8 @@ pub struct Forwarded {
     pub link_seq: u16,
     /// The board's message (never a `Problem`: a bad inner frame fails the whole FORWARD).
     pub message: Box<Message>,
+    /// What received it (layout 2; a dongle's layout 1 is [`ForwardVia::Radio`]).
+    pub via: ForwardVia,
 }
 
 /// HELLO scales per board behind a dongle.
@@ -232,12 +301,18 @@ pub(super) fn parse_forward(p: &[u8], boards: &mut BoardScales) -> Result<Messag
         .with(board, |scales| parse_body(inner[1], body, scales))
         .map_err(|e| why(&e))?;
     let rx = &p[AT_RX_US..AT_RX_US + 4];
+    let via = if p[0] >= WIRELESS_LAYOUT_V2 && header >= FORWARD_HEADER_LEN_V2 {
+        ForwardVia::from_byte(p[AT_VIA])
+    } else {
+        ForwardVia::Radio
+    };
     Ok(Message::Forwarded(Forwarded {
         board,
         rssi_dbm: unknown_if(p[AT_RSSI] as i8, RSSI_UNKNOWN),
         dongle_time_us: u32::from_le_bytes([rx[0], rx[1], rx[2], rx[3]]),
         link_seq: u16::from_le_bytes([inner[2], inner[3]]),
         message: Box::new(message),
+        via,
     }))
 }
 
@@ -289,6 +364,28 @@ pub fn encode_forward(
     p.push(rssi_dbm.unwrap_or(RSSI_UNKNOWN) as u8);
     p.extend_from_slice(&dongle_time_us.to_le_bytes());
     p.extend_from_slice(&inner[..inner.len().min(MAX_FORWARDED_FRAME)]);
+    wire(&frame_bytes(msg::FORWARD, link_seq, &p), out);
+}
+
+/// Encode a layout-2 FORWARD frame, as armcap wraps a frame it received itself (a UDP
+/// datagram's, a serial port's): `inner` (at most [`MAX_HOST_FORWARDED_FRAME`] bytes; longer is
+/// truncated, so it will not decode) from `board`, received via `via` at `rx_us` (session
+/// time, µs, wrapping). No RSSI.
+pub fn encode_host_forward(
+    link_seq: u16,
+    board: BoardTag,
+    via: ForwardVia,
+    rx_us: u32,
+    inner: &[u8],
+    out: &mut Vec<u8>,
+) {
+    let mut p = Vec::with_capacity(FORWARD_HEADER_LEN_V2 + inner.len());
+    p.extend_from_slice(&[WIRELESS_LAYOUT_V2, FORWARD_HEADER_LEN_V2 as u8]);
+    p.extend_from_slice(&board.0);
+    p.push(RSSI_UNKNOWN as u8);
+    p.extend_from_slice(&rx_us.to_le_bytes());
+    p.push(via.byte());
+    p.extend_from_slice(&inner[..inner.len().min(MAX_HOST_FORWARDED_FRAME)]);
     wire(&frame_bytes(msg::FORWARD, link_seq, &p), out);
 }
 
