@@ -1,17 +1,22 @@
-//! Acquisition: byte sources (serial port, simulator, replay) behind one trait, the named thread
-//! that owns the source and runs a [`Decoder`] over it, and the per-sensor/per-link health
-//! accounting shared by the TUI and the headless monitor.
+//! Acquisition: byte sources (serial port, UDP socket, simulator, replay) behind one trait, the
+//! named thread that owns the source and runs a [`Decoder`] over it, the per-board routing and
+//! clock fit of wireless boards, and the per-sensor/per-link health accounting shared by the
+//! TUI and the headless monitor.
 //!
 //! Owns: opening/reopening ports, reconnect policy, host receive time and the device→host clock
 //! mapping. Must not touch the terminal or the UI, and must not parse bytes itself (that is
 //! [`crate::protocol`]). Everything leaves this module as [`Event`]s on one channel; commands
 //! come back on a second one. See `docs/ACQUISITION.md`.
 
+pub mod allow;
+pub mod boards;
 pub mod chunks;
+pub mod clock_fit;
 pub mod health;
 pub mod source;
 mod thread;
 pub mod timebase;
+pub mod udp;
 
 use std::path::PathBuf;
 use std::sync::mpsc::{SendError, Sender};
@@ -111,6 +116,9 @@ pub enum Event {
     },
     /// The capture ended ([`Command::StopCapture`]); nothing more is copied.
     CaptureStopped,
+    /// Every board of a link that carries several (UDP, an ESP-NOW dongle), with what the UDP
+    /// socket dropped; sent with [`Event::Stats`] once the link has carried a board's frame.
+    Boards(Box<boards::BoardsReport>),
 }
 
 /// Where the acquisition thread copies every chunk it reads while a capture runs (the recorder's
@@ -200,6 +208,8 @@ pub struct AcquisitionSettings {
     pub stats_interval: Duration,
     /// Zero of host time: `host_time_s` and health `now_s` are seconds since this instant.
     pub epoch: Instant,
+    /// Which boards a multi-board link takes frames from.
+    pub boards: boards::BoardSettings,
 }
 
 impl AcquisitionSettings {
@@ -213,6 +223,7 @@ impl AcquisitionSettings {
             reconnect_interval: DEFAULT_RECONNECT_INTERVAL,
             stats_interval: DEFAULT_STATS_INTERVAL,
             epoch: Instant::now(),
+            boards: boards::BoardSettings::default(),
         }
     }
 }

@@ -176,6 +176,11 @@ pub struct Engine {
     mute_before_s: f64,
     /// Angular rates, identify mode, the guided assignment, the subject profile.
     setup: setup::SetupState,
+    /// The boards of a multi-board link (UDP, a dongle), as last reported.
+    boards: Option<Box<crate::acquisition::boards::BoardsReport>>,
+    /// Newest sample time applied per sensor id: an older one (a reordered datagram) is
+    /// counted, not applied.
+    applied_s: std::collections::BTreeMap<u8, f64>,
 }
 
 impl std::fmt::Debug for Engine {
@@ -224,7 +229,14 @@ impl Engine {
             event_now_s: 0.0,
             mag_results: None,
             setup: setup::SetupState::default(),
+            boards: None,
+            applied_s: std::collections::BTreeMap::new(),
         }
+    }
+
+    /// The boards of a multi-board link, as last reported (`None` for a single device).
+    pub fn boards(&self) -> Option<&crate::acquisition::boards::BoardsReport> {
+        self.boards.as_deref()
     }
 
     /// Results of the magnetometer capture that finished last (once).
@@ -448,7 +460,14 @@ impl Engine {
         self.event_now_s = now_s;
         let mut fx = Effects::default();
         match ev {
+            Event::Sample(ts) if self.is_late(ts) => {
+                // Reordered on the way (UDP): its sequence fills the hole it left, so it is
+                // no loss; its orientation is older than the one in use and is not applied.
+                self.health.on_event(ev, now_s);
+                return fx;
+            }
             Event::Sample(ts) => {
+                self.applied_s.insert(ts.sample.sensor_id, ts.host_time_s);
                 self.before_sample(ts.host_time_s);
                 self.setup.on_sample(ts.host_time_s, &ts.sample);
                 self.health.on_event(ev, now_s);
@@ -460,12 +479,21 @@ impl Engine {
             Event::CaptureStopped => fx.reply = self.finish_recording(),
             Event::Link(state) => self.link_changed(state, now_s),
             Event::Stats(s) => self.link = Some(s.clone()),
+            Event::Boards(b) => self.boards = Some(b.clone()),
             Event::Device(Message::Hello(info)) => self.device = Some(info.clone()),
             Event::Device(_) => {}
         }
         self.health.on_event(ev, now_s);
         self.events_log.on_event(ev, now_s);
         fx
+    }
+
+    /// A sample older than the newest one applied for its sensor (a device clock that went
+    /// back far is a reboot, not a late sample: it is applied).
+    fn is_late(&self, ts: &TimedSample) -> bool {
+        self.applied_s
+            .get(&ts.sample.sensor_id)
+            .is_some_and(|t| ts.host_time_s < *t && *t - ts.host_time_s < MAX_HOLD_S)
     }
 
     /// One sample through the chain; its orientation feeds the captures and the set-up checks.
@@ -613,6 +641,7 @@ impl Engine {
             f.adopted = None;
         }
         self.last_sample_s = None;
+        self.applied_s.clear();
         self.setup.restart_stream();
     }
 

@@ -3,10 +3,13 @@
 //! the live monitor decoded.
 //!
 //! Owns the pairing of a protocol [`Decoder`] with the device→host [`Timebase`] and the rule that
-//! a (re)connection starts both fresh. Must not do I/O or know where the bytes came from: the
-//! caller supplies each chunk's receive time (the clock live, the recorded time in replay).
+//! a (re)connection starts both fresh. Frames of several boards (a dongle's FORWARDs, armcap's
+//! own UDP and extra-port envelopes) go through the [`BoardTable`]: per-board loss, clock fit,
+//! sensor ownership. Must not do I/O or know where the bytes came from: the caller supplies
+//! each chunk's receive time (the clock live, the recorded time in replay).
 
 use super::DecoderFactory;
+use super::boards::{BoardSettings, BoardTable, BoardsReport};
 use super::timebase::Timebase;
 use crate::protocol::{Decoder, LinkStats, Message, Sample};
 
@@ -25,6 +28,7 @@ pub struct ChunkDecoder {
     decoder: Box<dyn Decoder>,
     timebase: Timebase,
     msgs: Vec<Message>,
+    boards: BoardTable,
 }
 
 impl std::fmt::Debug for ChunkDecoder {
@@ -38,13 +42,34 @@ impl std::fmt::Debug for ChunkDecoder {
 impl ChunkDecoder {
     /// A decoder chain making fresh decoders with `factory` at each connection.
     pub fn new(factory: DecoderFactory) -> ChunkDecoder {
+        ChunkDecoder::with_boards(factory, BoardSettings::default())
+    }
+
+    /// A decoder chain whose board layer takes frames only from the boards `boards` allows.
+    pub fn with_boards(factory: DecoderFactory, boards: BoardSettings) -> ChunkDecoder {
         let decoder = factory();
         ChunkDecoder {
             factory,
             decoder,
             timebase: Timebase::new(),
             msgs: Vec::new(),
+            boards: BoardTable::new(boards),
         }
+    }
+
+    /// The boards of this link at `now_s` (`None` until the link has carried a board's frame).
+    pub fn boards(&self, now_s: f64) -> Option<BoardsReport> {
+        self.boards.active().then(|| self.boards.report(now_s))
+    }
+
+    /// Host → device bytes due by `now_s` (PINGs to every board; see [`BoardTable::outgoing`]).
+    pub fn outgoing(&mut self, now_s: f64, out: &mut Vec<u8>) {
+        self.boards.outgoing(now_s, out);
+    }
+
+    /// Host → device frames addressed for this link ([`BoardTable::address`]).
+    pub fn address(&mut self, bytes: &[u8]) -> Vec<u8> {
+        self.boards.address(bytes)
     }
 
     /// The frame-protocol chain (armcap's own firmware and the simulator).
@@ -58,6 +83,7 @@ impl ChunkDecoder {
     pub fn restart(&mut self) -> LinkStats {
         let old = std::mem::replace(&mut self.decoder, (self.factory)());
         self.timebase.reset();
+        self.boards.reset();
         old.stats()
     }
 
@@ -80,16 +106,22 @@ impl ChunkDecoder {
         }
         self.decoder.feed(bytes, &mut self.msgs);
         for m in self.msgs.drain(..) {
-            out.push(match m {
+            match m {
+                Message::Forwarded(f) => self.boards.on_forwarded(t_s, f, out),
+                m if self.boards.active()
+                    && !matches!(m, Message::Problem(_) | Message::Sample(_)) =>
+                {
+                    self.boards.on_receiver(t_s, m, out);
+                }
                 Message::Sample(s) => {
                     let t = match s.device_time_us {
                         Some(us) => self.timebase.map(us, t_s),
                         None => t_s,
                     };
-                    Decoded::Sample(t, s)
+                    out.push(Decoded::Sample(t, s));
                 }
-                other => Decoded::Other(other),
-            });
+                other => out.push(Decoded::Other(other)),
+            }
         }
     }
 }

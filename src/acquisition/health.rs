@@ -197,7 +197,10 @@ impl HealthTracker {
             Event::Sample(s) => self.on_sample(s, now_s),
             Event::Device(m) => self.on_message(m, now_s),
             Event::Stats(l) => self.link = Some(l.clone()),
-            Event::Link(_) | Event::CaptureStarted { .. } | Event::CaptureStopped => {}
+            Event::Link(_)
+            | Event::CaptureStarted { .. }
+            | Event::CaptureStopped
+            | Event::Boards(_) => {}
         }
     }
 

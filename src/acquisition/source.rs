@@ -14,6 +14,11 @@ pub trait Source: Send {
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, LinkError>;
     /// Write all of `bytes` to the device.
     fn write(&mut self, bytes: &[u8]) -> Result<(), LinkError>;
+    /// What the source took in and dropped before any decoding (a UDP socket), if it keeps
+    /// such counters.
+    fn intake(&self) -> Option<super::udp::IntakeStats> {
+        None
+    }
 }
 
 /// Opens (and after a loss, reopens) a [`Source`].

@@ -67,6 +67,10 @@ struct Worker {
     capture: Option<CaptureSink>,
     /// A sample arrived on the current connection (stop sending wake bytes).
     sample_seen: bool,
+    /// What the current source took in and dropped (a UDP socket), as of its last read.
+    intake: Option<crate::acquisition::udp::IntakeStats>,
+    /// Host → device bytes due (reused buffer).
+    due: Vec<u8>,
 }
 
 impl Worker {
@@ -81,7 +85,7 @@ impl Worker {
         };
         Worker {
             connector,
-            chunks: ChunkDecoder::new(s.decoder),
+            chunks: ChunkDecoder::with_boards(s.decoder, s.boards),
             base: LinkStats::default(),
             reconnects: 0,
             ever_connected: false,
@@ -97,6 +101,8 @@ impl Worker {
             decoded: Vec::new(),
             capture: None,
             sample_seen: false,
+            intake: None,
+            due: Vec::new(),
         }
     }
 
@@ -198,6 +204,12 @@ impl Worker {
                 Err(LinkError::Ended) => return Ending::Ended,
                 Err(e) => return Ending::Lost(e.to_string()),
             }
+            if let Some(end) = self.send_due(conn.source.as_mut()) {
+                return end;
+            }
+            if self.last_stats.elapsed() >= self.stats_interval {
+                self.intake = conn.source.intake();
+            }
             self.maybe_stats();
             if !self.app_alive {
                 return Ending::Shutdown;
@@ -205,11 +217,24 @@ impl Worker {
         }
     }
 
+    /// Write what the board layer wants sent by now (PINGs to every board of the link).
+    fn send_due(&mut self, source: &mut dyn Source) -> Option<Ending> {
+        let mut due = std::mem::take(&mut self.due);
+        due.clear();
+        self.chunks.outgoing(self.now_s(), &mut due);
+        let end = match (due.is_empty(), source.write(&due)) {
+            (true, _) | (false, Ok(()) | Err(LinkError::WriteTimedOut)) => None,
+            (false, Err(e)) => Some(Ending::Lost(e.to_string())),
+        };
+        self.due = due;
+        end
+    }
+
     /// Handle queued commands; `Some` if one ends the connection.
     fn poll_commands(&mut self, source: &mut dyn Source) -> Option<Ending> {
         loop {
             match self.commands.try_recv() {
-                Ok(Command::Send(bytes)) => match source.write(&bytes) {
+                Ok(Command::Send(bytes)) => match source.write(&self.chunks.address(&bytes)) {
                     Ok(()) => {}
                     Err(LinkError::WriteTimedOut) => self.emit(Event::Device(Message::Chatter(
                         "host→device write timed out (is the device reading?)".into(),
@@ -349,6 +374,12 @@ impl Worker {
             protocol: self.chunks.protocol(),
         };
         self.emit(Event::Stats(snap));
+        let boards = self.chunks.boards(self.now_s());
+        if boards.is_some() || self.intake.is_some() {
+            let mut report = boards.unwrap_or_default();
+            report.intake = self.intake.clone();
+            self.emit(Event::Boards(Box::new(report)));
+        }
     }
 
     fn emit(&mut self, ev: Event) {

@@ -23,6 +23,8 @@ pub struct EventLog {
     chatter: u32,
     status_errors: BTreeMap<u8, u8>,
     last_hello: Option<crate::protocol::DeviceInfo>,
+    /// Each board's state, reboots and conflicts as last logged.
+    boards: BTreeMap<String, (&'static str, u64, Vec<u8>)>,
 }
 
 fn problem_kind(p: &Problem) -> &'static str {
@@ -45,6 +47,7 @@ impl EventLog {
             Event::Link(LinkState::Stopped) => log::info!("link: stopped"),
             Event::Link(LinkState::Connecting) => log::info!("link: connecting"),
             Event::Device(m) => self.on_message(m),
+            Event::Boards(r) => self.on_boards(r),
             Event::Sample(_)
             | Event::Stats(_)
             | Event::CaptureStarted { .. }
@@ -114,6 +117,34 @@ impl EventLog {
             | Message::Pong { .. }
             | Message::BoardStatus(_)
             | Message::Forwarded(_) => {}
+        }
+    }
+
+    /// Log a board appearing, going, coming back, restarting, moving or clashing.
+    fn on_boards(&mut self, r: &crate::acquisition::boards::BoardsReport) {
+        for b in &r.boards {
+            let state = b.state.name();
+            let now = (state, b.reboots, b.conflicts.clone());
+            let Some(before) = self.boards.insert(b.name.clone(), now.clone()) else {
+                let sensors: Vec<String> = b.sensors.iter().map(u8::to_string).collect();
+                match &b.moved_from {
+                    Some(from) => log::info!("board {} (moved from {from})", b.name),
+                    None => log::info!("board {}: sensors [{}]", b.name, sensors.join(", ")),
+                }
+                continue;
+            };
+            if before.0 != state {
+                log::info!("board {}: {state}", b.name);
+            }
+            if before.1 != b.reboots {
+                log::warn!("board {} restarted", b.name);
+            }
+        }
+        for c in &r.conflicts {
+            let key = format!("conflict {} {}", c.sensor, c.ignored);
+            if self.boards.insert(key, ("", 0, Vec::new())).is_none() {
+                log::error!("{c}");
+            }
         }
     }
 

@@ -9,7 +9,10 @@
 //!
 //! Owns the shape of that status and its JSON names. Must not do I/O nor know any front-end.
 
+mod boards;
 mod build;
+
+pub use boards::{BoardStatusView, BoardView, DongleView, UdpDropped, UdpView};
 
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
@@ -126,6 +129,13 @@ pub struct LinkStatus {
     pub protocol: Option<Protocol>,
     /// A replay is paused.
     pub paused: bool,
+    /// Every board of a multi-board link (UDP, an ESP-NOW dongle), in the order first heard;
+    /// empty for a single device and in a replay.
+    pub boards: Vec<BoardView>,
+    /// What the UDP socket took in and dropped; `None` without one.
+    pub udp: Option<UdpView>,
+    /// The ESP-NOW dongle the boards come through; `None` without one.
+    pub dongle: Option<DongleView>,
 }
 
 /// One sensor's health.

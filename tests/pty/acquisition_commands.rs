@@ -127,7 +127,12 @@ impl Rig {
                     .push(s.sample.seq.map_or(0, |q| q.value) as u16),
                 Ok(Event::Link(l)) => self.links.push(l),
                 Ok(Event::Stats(s)) => self.stats = Some(s),
-                Ok(Event::Device(_) | Event::CaptureStarted { .. } | Event::CaptureStopped)
+                Ok(
+                    Event::Device(_)
+                    | Event::CaptureStarted { .. }
+                    | Event::CaptureStopped
+                    | Event::Boards(_),
+                )
                 | Err(_) => {}
             }
         }

@@ -31,7 +31,10 @@ impl Seen {
             }
             Event::Link(l) => self.links.push(l),
             Event::Stats(st) => self.last_stats = Some(st),
-            Event::Device(_) | Event::CaptureStarted { .. } | Event::CaptureStopped => {}
+            Event::Device(_)
+            | Event::CaptureStarted { .. }
+            | Event::CaptureStopped
+            | Event::Boards(_) => {}
         }
     }
 

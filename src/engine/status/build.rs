@@ -22,7 +22,7 @@ impl Engine {
         let p = self.pipeline();
         Status {
             t: now_s,
-            link: link_status(self.source_label(), self.link()),
+            link: link_status(self.source_label(), self.link(), self.boards()),
             sensors: Keyed(sensor_statuses(self, now_s)),
             calibration: calibration_status(self, now_s),
             angles: p.output().map(|o| measured_angles(now_s, &o)),
@@ -41,13 +41,23 @@ impl Engine {
                 .absent_sensors(now_s)
                 .iter()
                 .map(ToString::to_string)
+                .chain(
+                    self.boards()
+                        .into_iter()
+                        .flat_map(|b| b.conflicts.iter().map(ToString::to_string)),
+                )
                 .collect(),
         }
     }
 }
 
-fn link_status(source: &str, l: Option<&crate::acquisition::LinkSnapshot>) -> LinkStatus {
+fn link_status(
+    source: &str,
+    l: Option<&crate::acquisition::LinkSnapshot>,
+    boards: Option<&crate::acquisition::boards::BoardsReport>,
+) -> LinkStatus {
     let s = l.map(|l| l.stats).unwrap_or_default();
+    let (boards, udp, dongle) = super::boards::views(boards);
     LinkStatus {
         source: source.to_string(),
         state: l.map_or(LinkPhase::Connecting, |l| match l.state {
@@ -69,6 +79,9 @@ fn link_status(source: &str, l: Option<&crate::acquisition::LinkSnapshot>) -> Li
         reconnects: l.map_or(0, |l| l.reconnects),
         protocol: l.map(|l| l.protocol),
         paused: l.is_some_and(|l| l.paused),
+        boards,
+        udp,
+        dongle,
     }
 }
 
