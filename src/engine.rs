@@ -18,6 +18,7 @@ pub mod driver;
 mod eventlog;
 pub mod export;
 pub mod harness;
+pub mod harness_udp;
 pub mod heading;
 pub mod live;
 pub mod magcal;

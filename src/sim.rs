@@ -7,6 +7,7 @@
 //! bytes go through the same decoder as a real board's. Must not touch I/O or the UI; time is
 //! injected by the caller. Ground truth is available through [`Simulator::truth_at`].
 
+pub mod boards;
 pub mod drift;
 pub mod motion;
 pub mod rng;
@@ -352,6 +353,11 @@ impl Simulator {
     /// Simulated time reached so far, s.
     pub fn time_s(&self) -> f64 {
         self.t_s
+    }
+
+    /// The device clock at t = 0, µs: a sample's `t_us` is this plus its time (wrapping).
+    pub fn boot_us(&self) -> u32 {
+        self.boot_us
     }
 
     /// From `now_s` on, follow `cue` (or, with `None`, go back to the script where it was left).

@@ -115,7 +115,7 @@ pub struct BoardReport {
     pub rtt_ms: Option<f64>,
     /// Session time minus board time, s (the fitted offset now).
     pub offset_s: Option<f64>,
-    /// How much slower the board's clock runs than the session clock, ppm (fitted).
+    /// How much faster the board's clock runs than the session clock, ppm (fitted).
     pub drift_ppm: Option<f64>,
     /// Signal strength: the dongle's for its packets, else the board's BOARD_STATUS, dBm.
     pub rssi_dbm: Option<i8>,

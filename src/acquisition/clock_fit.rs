@@ -4,15 +4,16 @@
 //! latency floor. Every sample's arrival is an upper bound on the board's clock offset
 //! (`session − device ≤ arrival − t_dev`: the sample was taken before it arrived), so the
 //! offsets lie on or above one line whose slope is the drift. The fit keeps the smallest
-//! `arrival − t_dev` of every [`BUCKET_S`] of device time over the last [`WINDOW_S`] and takes
-//! the line under all of them that is highest at their mean (the lower convex hull's edge over
-//! that point: the "convex hull" clock-skew estimator): arrival jitter only ever raises points,
-//! so it shifts the line by the smallest delay seen, not by the average. PING/PONG round trips
-//! add the latency floor: a PONG's `t_us` was read between the PING leaving (`tx`) and the PONG
-//! arriving (`rx`); the PONG with the shortest round trip puts the device instant at
-//! `(tx + rx) / 2`, and how far the arrival line lies after that is the one-way delay the line
-//! still contains, subtracted from every mapped time (symmetric paths assumed; 0 without
-//! PONGs). Pure: every observation carries its host time. Must not do I/O or know boards.
+//! `arrival − t_dev` of every [`BUCKET_S`] of device time over the last [`WINDOW_S`] (arrival
+//! jitter only ever raises a point, so the bucket minima hug the line), fits the slope to the
+//! lower half of them (least squares, twice) and puts the line under all of them: the earliest
+//! arrival of a sample taken at any device time. PING/PONG round trips give what that line
+//! still contains — the board's wait before sending and the one-way delay: a PONG's `t_us` was
+//! read between the PING leaving (`tx`) and the PONG arriving (`rx`); the round trip with the
+//! shortest time (the least queueing either way) puts that instant at `(tx + rx) / 2`, and how
+//! far the arrival line lies after it is the floor subtracted from every mapped time
+//! (symmetric paths assumed; 0 without PONGs). Pure: every observation carries its host time.
+//! Must not do I/O or know boards.
 
 use std::collections::VecDeque;
 
@@ -28,8 +29,10 @@ pub const MAX_DRIFT_PPM: f64 = 1000.0;
 pub const REBOOT_STEP_US: u32 = 1_000_000;
 /// A PONG whose round trip is longer than this is not used (or not ours), s.
 pub const MAX_RTT_S: f64 = 1.0;
-/// PONGs remembered for the floor.
-const PONGS_KEPT: usize = 16;
+/// PONGs remembered for the floor (about a minute at one a second).
+const PONGS_KEPT: usize = 64;
+/// Least-squares passes on the lower half of the points.
+const LOWER_HALF_PASSES: usize = 2;
 /// Half the u32 range: forward steps below it are forward (possibly across a wrap).
 const HALF_RANGE: u32 = 1 << 31;
 /// Microseconds per second.
@@ -183,7 +186,6 @@ impl ClockFit {
             return false;
         }
         let (x, _) = self.device_s(t_us);
-        self.add(Point { x, y: rx_s - x });
         if self.trips.len() >= PONGS_KEPT {
             self.trips.pop_front();
         }
@@ -227,28 +229,21 @@ impl ClockFit {
         self.refit();
     }
 
-    /// The line under every closed bucket's point that is highest at their mean.
+    /// The line under every closed bucket's point, its slope fitted to their lower half.
     fn refit(&mut self) {
-        let mut pts: Vec<Point> = self.points.iter().copied().collect();
-        pts.sort_by(|a, b| a.x.total_cmp(&b.x));
-        let (Some(first), Some(last)) = (pts.first(), pts.last()) else {
+        let pts: Vec<Point> = self.points.iter().copied().collect();
+        let (Some(first), Some(last)) = (
+            pts.iter().map(|p| p.x).min_by(f64::total_cmp),
+            pts.iter().map(|p| p.x).max_by(f64::total_cmp),
+        ) else {
             return;
         };
         let mean = pts.iter().map(|p| p.x).sum::<f64>() / pts.len() as f64;
         let max = MAX_DRIFT_PPM / PPM;
-        let slope = if last.x - first.x < MIN_DRIFT_SPAN_S {
+        let slope = if last - first < MIN_DRIFT_SPAN_S {
             0.0
         } else {
-            match hull_line(&pts, mean) {
-                Some(l) if l.slope.abs() <= max => {
-                    self.line = Some(l);
-                    self.refit_floor();
-                    return;
-                }
-                // Implausible: keep the bound, limit the slope.
-                Some(l) => l.slope.clamp(-max, max),
-                None => 0.0,
-            }
+            lower_slope(&pts).unwrap_or(0.0).clamp(-max, max)
         };
         self.line = lowest_with_slope(&pts, mean, slope);
         self.refit_floor();
@@ -265,7 +260,12 @@ impl ClockFit {
             self.floor_s = 0.0;
             return;
         };
-        let arrival = best.x + self.line.map_or(best.rx - best.x, |l| l.at(best.x));
+        let y = self
+            .line
+            .map(|l| l.at(best.x))
+            .or(self.open_min())
+            .unwrap_or(best.rx - best.x);
+        let arrival = best.x + y;
         let mid = 0.5 * (best.tx + best.rx);
         let most = (arrival - best.tx).min(0.5 * (best.rx - best.tx)).max(0.0);
         self.floor_s = (arrival - mid).clamp(0.0, most);
@@ -282,15 +282,15 @@ impl ClockFit {
         Some(y - self.floor_s)
     }
 
-    /// The board's clock runs slow by this much relative to the session clock, ppm (positive:
-    /// the session clock gains on it), once the fit spans [`MIN_DRIFT_SPAN_S`].
+    /// How much faster the device's clock runs than the session clock, ppm (negative: slower),
+    /// once the fit spans [`MIN_DRIFT_SPAN_S`].
     pub fn drift_ppm(&self) -> Option<f64> {
         let span = match (self.points.front(), self.points.back()) {
             (Some(a), Some(b)) => b.x - a.x,
             _ => 0.0,
         };
         (span >= MIN_DRIFT_SPAN_S)
-            .then(|| self.line.map(|l| l.slope * PPM))
+            .then(|| self.line.map(|l| -l.slope * PPM))
             .flatten()
     }
 
@@ -322,32 +322,36 @@ fn lowest_with_slope(pts: &[Point], x0: f64, slope: f64) -> Option<Line> {
     Some(Line { x0, y0, slope })
 }
 
-/// The lower convex hull of `pts` (sorted by x): the supporting line through the hull edge over
-/// `x`, which of all lines under every point is the highest at `x`.
-fn hull_line(pts: &[Point], x: f64) -> Option<Line> {
-    let mut hull: Vec<Point> = Vec::with_capacity(pts.len());
-    for &p in pts {
-        while hull.len() >= 2 {
-            let (a, b) = (hull[hull.len() - 2], hull[hull.len() - 1]);
-            // Keep b only if it lies strictly below the chord a → p (a left turn).
-            if (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x) <= 0.0 {
-                hull.pop();
-            } else {
-                break;
-            }
+/// Least-squares slope of `pts`, refitted to the points on or under the line (the lower
+/// half) [`LOWER_HALF_PASSES`] times: the points jitter lifted least decide it.
+fn lower_slope(pts: &[Point]) -> Option<f64> {
+    let mut slope = fit_slope(pts.iter())?;
+    for _ in 0..LOWER_HALF_PASSES {
+        let mut r: Vec<f64> = pts.iter().map(|p| p.y - slope * p.x).collect();
+        r.sort_by(f64::total_cmp);
+        let median = r[r.len() / 2];
+        let lower = pts.iter().filter(|p| p.y - slope * p.x <= median);
+        match fit_slope(lower) {
+            Some(s) => slope = s,
+            None => break,
         }
-        hull.push(p);
     }
-    let edge = hull
-        .windows(2)
-        .find(|w| w[0].x <= x && x <= w[1].x && w[1].x > w[0].x)
-        .or_else(|| hull.windows(2).find(|w| w[1].x > w[0].x))?;
-    let (a, b) = (edge[0], edge[1]);
-    Some(Line {
-        x0: a.x,
-        y0: a.y,
-        slope: (b.y - a.y) / (b.x - a.x),
-    })
+    Some(slope)
+}
+
+/// Least-squares slope of y over x; `None` with fewer than two distinct x.
+fn fit_slope<'a>(pts: impl Iterator<Item = &'a Point> + Clone) -> Option<f64> {
+    let n = pts.clone().count() as f64;
+    if n < 2.0 {
+        return None;
+    }
+    let (mx, my) = pts
+        .clone()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.x / n, b + p.y / n));
+    let (sxy, sxx) = pts.fold((0.0, 0.0), |(a, b), p| {
+        (a + (p.x - mx) * (p.y - my), b + (p.x - mx) * (p.x - mx))
+    });
+    (sxx > 0.0).then(|| sxy / sxx)
 }
 
 /// Session time (s) of the µs stamp `stamp_us` (session µs, wrapping u32) taken at most
@@ -403,8 +407,7 @@ mod tests {
         for skew in [-150.0, 0.0, 100.0, 200.0] {
             let (fit, worst) = run(skew, 0.005, 60.0, 3);
             let drift = fit.drift_ppm().expect("drift");
-            // The session clock gains `skew` ppm on a fast board: its slope is −skew.
-            assert!((drift + skew).abs() < 20.0, "skew {skew}: drift {drift}");
+            assert!((drift - skew).abs() < 20.0, "skew {skew}: drift {drift}");
             assert!(worst < 0.0007, "skew {skew}: worst {worst}");
             assert_eq!(fit.reboots(), 0, "the 32-bit clock wrapped, no reboot");
         }

@@ -1,5 +1,6 @@
 //! The decoders and parsers on bytes: the frame, teapot and text protocols and the `auto`
-//! sniffer on byte literals and whole streams, and the stress runs of every decoder and of the
+//! sniffer on byte literals and whole streams, wireless boards through the board layer
+//! (`udp_boards`: clock fit, loss ledger, reboots, moves, conflicts), and the stress runs of every decoder and of the
 //! config parser (`ARMCAP_STRESS_CASES` sets their cases per property: `cargo test --release
 //! --test protocol stress_`). In-process and pure: no child process, no port, no shared file.
 
@@ -11,3 +12,4 @@ mod protocol_text;
 mod protocol_wireless;
 mod stress_config;
 mod stress_decoders;
+mod udp_boards;

@@ -45,7 +45,7 @@ pub struct BoardView {
     /// Session time minus board time now, s.
     #[serde(serialize_with = "round6_opt")]
     pub offset_s: Option<f64>,
-    /// How much slower the board's clock runs than the session clock, ppm.
+    /// How much faster the board's clock runs than the session clock, ppm.
     #[serde(serialize_with = "round1_opt")]
     pub drift_ppm: Option<f64>,
     /// Signal strength, dBm.
