@@ -35,6 +35,8 @@ pub enum SourceKind {
     Sim,
     /// A serial port (`source.port`).
     Serial,
+    /// Wireless boards on a UDP port (`source.port = "udp://0.0.0.0:47800"`).
+    Udp,
 }
 
 /// `[source]`: the data source.
@@ -49,6 +51,10 @@ pub struct SourceConfig {
     pub baud: u32,
     /// Wire protocol: `auto`, `frame`, `teapot` or `text`.
     pub protocol: Protocol,
+    /// Wireless boards allowed to send (empty: every board): IPv4 addresses or networks, with
+    /// an optional port (`192.168.1.0/24`, `10.0.0.7:47800`), and the radio MACs of boards
+    /// behind an ESP-NOW dongle (`24:6f:28:aa:bb:cc`).
+    pub allow: Vec<String>,
 }
 
 impl Default for SourceConfig {
@@ -58,6 +64,7 @@ impl Default for SourceConfig {
             port: "/dev/ttyACM0".into(),
             baud: 115_200,
             protocol: Protocol::Auto,
+            allow: Vec::new(),
         }
     }
 }

@@ -604,8 +604,9 @@ impl BoardTable {
             }
         }
         let boards = self.boards.iter().filter(|b| b.hello.is_some()).count();
+        let plural = if boards == 1 { "" } else { "s" };
         let merged = DeviceInfo {
-            firmware: format!("{} ({boards} boards)", firmware.join(", ")),
+            firmware: format!("{} ({boards} board{plural})", firmware.join(", ")),
             sensors,
         };
         if self.merged.as_ref() != Some(&merged) {

@@ -112,6 +112,49 @@ pub fn pose_time_s(s: &str) -> Result<f64, String> {
     ranged(s, 0.0, false, MAX_POSE_TIME_S, "s")
 }
 
+/// A probability in [0, 1] (`simulate --loss`, `--duplicate`, `--reorder`).
+pub fn probability(s: &str) -> Result<f64, String> {
+    ranged(s, 0.0, false, 1.0, "(a probability)")
+}
+
+/// Longest `simulate --jitter-ms`, ms.
+pub const MAX_JITTER_MS: f64 = 1000.0;
+
+/// `simulate --jitter-ms`: milliseconds in [0, [`MAX_JITTER_MS`]].
+pub fn jitter_ms(s: &str) -> Result<f64, String> {
+    ranged(s, 0.0, false, MAX_JITTER_MS, "ms")
+}
+
+/// Largest clock skew `simulate --skew-ppm` takes, ppm (crystals are within ±50).
+pub const MAX_SKEW_PPM: f64 = 1000.0;
+
+/// Clock skews, ppm, one per board (one value for clap, not a list of values).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Skews(pub Vec<f64>);
+
+/// `simulate --skew-ppm A,B,…`: one skew per board, each in [−[`MAX_SKEW_PPM`],
+/// [`MAX_SKEW_PPM`]] ppm.
+pub fn skews_ppm(s: &str) -> Result<Skews, String> {
+    s.split(',')
+        .map(|v| {
+            ranged(v, -MAX_SKEW_PPM, false, MAX_SKEW_PPM, "ppm").map_err(|e| format!("`{s}`: {e}"))
+        })
+        .collect::<Result<Vec<f64>, String>>()
+        .map(Skews)
+}
+
+/// `simulate --reboot BOARD@T`: a board index and a time in seconds.
+pub fn reboot_at(s: &str) -> Result<(usize, f64), String> {
+    let (b, t) = s
+        .split_once('@')
+        .ok_or_else(|| format!("`{s}`: expected BOARD@SECONDS, e.g. 1@20"))?;
+    let board = b
+        .trim()
+        .parse::<usize>()
+        .map_err(|_| format!("`{s}`: `{b}` is not a board index (0, 1, …)"))?;
+    Ok((board, duration_s(t).map_err(|e| format!("`{s}`: {e}"))?))
+}
+
 /// `secs` as a [`Duration`], or `None` if it is negative, NaN or too large to represent (where
 /// [`Duration::from_secs_f64`] would panic).
 pub fn checked_duration(secs: f64) -> Option<Duration> {

@@ -15,8 +15,9 @@ pub struct SourceArgs {
     /// Configuration file to use instead of ~/.config/armcap/config.toml and ./config.toml.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Serial port path, or `sim` for the built-in simulated subject.
-    #[arg(long, short = 'p', value_name = "PATH|sim")]
+    /// Serial port path, `udp://ADDR:PORT` for wireless boards on UDP (e.g.
+    /// `udp://0.0.0.0:47800`), or `sim` for the built-in simulated subject.
+    #[arg(long, short = 'p', value_name = "PATH|udp://ADDR:PORT|sim")]
     pub port: Option<String>,
     /// Baud rate, 300..4000000 (1200 is refused: it erases an Arduino Due).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(300..=4_000_000))]
@@ -208,6 +209,9 @@ pub fn resolve_source_config(args: &SourceArgs) -> anyhow::Result<Config> {
     if let Some(p) = &args.port {
         if p == "sim" {
             cfg.source.kind = SourceKind::Sim;
+        } else if p.starts_with(crate::acquisition::udp::UDP_SCHEME) {
+            cfg.source.kind = SourceKind::Udp;
+            cfg.source.port = p.clone();
         } else {
             cfg.source.kind = SourceKind::Serial;
             cfg.source.port = p.clone();
@@ -224,7 +228,25 @@ pub fn resolve_source_config(args: &SourceArgs) -> anyhow::Result<Config> {
     }
     args.overrides().apply(&mut cfg);
     config::validate(&cfg).map_err(|(key, msg)| anyhow::anyhow!("command line: {key}: {msg}"))?;
+    if cfg.source.kind == SourceKind::Udp {
+        refuse_serial_flags_on_udp(args)?;
+    }
     Ok(cfg)
+}
+
+/// `--baud` and a protocol other than the frame protocol mean nothing on UDP: refused.
+fn refuse_serial_flags_on_udp(args: &SourceArgs) -> anyhow::Result<()> {
+    if args.baud.is_some() {
+        anyhow::bail!("--baud sets a serial port's rate; a UDP port has none");
+    }
+    match args.protocol {
+        Some(p @ (crate::protocol::Protocol::Teapot | crate::protocol::Protocol::Text)) => {
+            anyhow::bail!(
+                "--protocol {p}: wireless boards send the frame protocol (frame or auto on UDP)"
+            )
+        }
+        _ => Ok(()),
+    }
 }
 
 /// Where subject profiles live, or why there is no such place.
@@ -283,6 +305,6 @@ pub fn describe_source(cfg: &Config, replay: Option<&Path>) -> String {
     match (replay, cfg.source.kind) {
         (Some(dir), _) => format!("replay {}", dir.display()),
         (None, SourceKind::Sim) => "simulator".into(),
-        (None, SourceKind::Serial) => cfg.source.port.clone(),
+        (None, SourceKind::Serial | SourceKind::Udp) => cfg.source.port.clone(),
     }
 }

@@ -11,8 +11,10 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<()> {
     let mut cfg = resolve_config(&args)?;
     if let Some(dir) = &args.replay {
         cfg = super::source::replay_config(dir, &cfg, &args.source)?;
-    } else if args.speed.is_some() && cfg.source.kind == SourceKind::Serial {
-        anyhow::bail!("--speed works with --replay or the built-in simulator, not a serial port");
+    } else if args.speed.is_some() && cfg.source.kind != SourceKind::Sim {
+        anyhow::bail!(
+            "--speed works with --replay or the built-in simulator, not a serial or UDP port"
+        );
     }
     if args.headless {
         super::headless::run_monitor(&args, &cfg)

@@ -3,8 +3,9 @@
 //!
 //! Owns the listing only. serialport is built without libudev, so USB details come from sysfs
 //! (VID:PID, manufacturer, product, serial where the kernel exposes them); by-id links are found
-//! by scanning the directory. Must not open any port (opening a Due at 1200 baud erases it, and
-//! opening the programming port resets the board).
+//! by scanning the directory. Must not open any serial port (opening a Due at 1200 baud erases
+//! it, and opening the programming port resets the board). With `--udp` it listens on a UDP
+//! port instead and lists the wireless boards it hears ([`super::ports_udp`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -20,6 +21,12 @@ pub struct PortsArgs {
     /// Print one JSON object per port instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// List the wireless boards heard on this UDP port instead (e.g. `0.0.0.0:47800`).
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub udp: Option<String>,
+    /// With --udp: listen this long, seconds (default 2).
+    #[arg(long, value_name = "SECONDS", value_parser = crate::cli::values::duration_s)]
+    pub listen: Option<f64>,
 }
 
 /// One listed port.
@@ -114,6 +121,11 @@ pub fn scan_links(dir: &Path) -> BTreeMap<PathBuf, PathBuf> {
 
 /// Run `armcap ports`.
 pub fn run(args: PortsArgs) -> anyhow::Result<()> {
+    match (&args.udp, args.listen) {
+        (Some(addr), listen) => return super::ports_udp::run(addr, listen, args.json),
+        (None, Some(_)) => anyhow::bail!("--listen is how long --udp listens"),
+        (None, None) => {}
+    }
     let ports = serialport::available_ports().context("listing serial ports")?;
     let list = entries(&ports, &scan_links(Path::new(BY_ID_DIR)));
     if args.json {

@@ -1,5 +1,6 @@
 //! `armcap simulate`: the simulated subject's wire bytes, in real time, on a pseudo-terminal
-//! (`--pty`) or on stdout, so the real serial path can be exercised without hardware.
+//! (`--pty`), on stdout, or as wireless boards on UDP (`--udp`, [`super::simulate_udp`]), so
+//! the real serial and UDP paths can be exercised without hardware.
 //!
 //! Owns pacing and the pty's lifetime; the bytes come from [`crate::sim::Simulator`]. Must not
 //! decode anything: whoever opens the pty does that, exactly as with a board.
@@ -45,6 +46,50 @@ pub struct SimulateArgs {
     /// Stop after this many seconds, 0..1e7 (default: until Ctrl-C / SIGTERM).
     #[arg(long, value_name = "SECONDS", value_parser = crate::cli::values::duration_s)]
     pub duration: Option<f64>,
+    /// Stream as wireless boards: UDP datagrams of whole frames to the monitor at ADDR:PORT
+    /// (`armcap --port udp://ADDR:PORT`), each board from its own socket.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub udp: Option<String>,
+    /// With --udp: the sensor ids of each board, boards separated by `/` (default `0/1/2`: one
+    /// board per sensor; `0/1,2`: a torso board and an arm board).
+    #[arg(long, value_name = "IDS/IDS/…")]
+    pub boards: Option<String>,
+    /// With --udp: probability a datagram is lost, 0..1.
+    #[arg(long, value_name = "P", value_parser = crate::cli::values::probability)]
+    pub loss: Option<f64>,
+    /// With --udp: probability a datagram arrives twice, 0..1.
+    #[arg(long, value_name = "P", value_parser = crate::cli::values::probability)]
+    pub duplicate: Option<f64>,
+    /// With --udp: probability a datagram is overtaken by the next one, 0..1.
+    #[arg(long, value_name = "P", value_parser = crate::cli::values::probability)]
+    pub reorder: Option<f64>,
+    /// With --udp: every datagram is delayed by 0..MS, uniformly (0..1000).
+    #[arg(long, value_name = "MS", value_parser = crate::cli::values::jitter_ms)]
+    pub jitter_ms: Option<f64>,
+    /// With --udp: each board's clock skew, ppm, comma-separated (e.g. `100,-100`; −1000..1000).
+    #[arg(long, value_name = "PPM,…", value_parser = crate::cli::values::skews_ppm)]
+    pub skew_ppm: Option<crate::cli::values::Skews>,
+    /// With --udp: board BOARD (0, 1, …) reboots at SECONDS: silent for 0.5 s, then HELLO,
+    /// clock and sequences from zero.
+    #[arg(long, value_name = "BOARD@SECONDS", value_parser = crate::cli::values::reboot_at)]
+    pub reboot: Option<(usize, f64)>,
+}
+
+impl SimulateArgs {
+    /// The flags that mean something only with `--udp`, by name, if given.
+    fn udp_only_flag(&self) -> Option<&'static str> {
+        [
+            (self.boards.is_some(), "--boards"),
+            (self.loss.is_some(), "--loss"),
+            (self.duplicate.is_some(), "--duplicate"),
+            (self.reorder.is_some(), "--reorder"),
+            (self.jitter_ms.is_some(), "--jitter-ms"),
+            (self.skew_ppm.is_some(), "--skew-ppm"),
+            (self.reboot.is_some(), "--reboot"),
+        ]
+        .into_iter()
+        .find_map(|(set, flag)| set.then_some(flag))
+    }
 }
 
 /// Parse `key=probability` pairs separated by commas.
@@ -98,10 +143,31 @@ pub fn sim_settings(args: &SimulateArgs) -> anyhow::Result<SimSettings> {
 
 /// Run `armcap simulate`.
 pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
+    let udp = match &args.udp {
+        Some(a) => Some(
+            crate::acquisition::udp::parse_udp_addr(a).map_err(|e| anyhow::anyhow!("--udp {e}"))?,
+        ),
+        None => None,
+    };
+    match (&udp, args.udp_only_flag()) {
+        (None, Some(flag)) => anyhow::bail!("{flag} shapes the wireless boards of --udp"),
+        (Some(_), _) if args.pty => anyhow::bail!("--pty and --udp: one or the other"),
+        (Some(_), _) if args.faults.is_some() => anyhow::bail!(
+            "--faults damages a serial byte stream; on --udp use --loss, --duplicate, --reorder \
+             and --jitter-ms"
+        ),
+        _ => {}
+    }
     let sim = Simulator::new(sim_settings(&args)?);
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&stop)).context("installing signal handler")?;
+    }
+    if let Some(target) = udp {
+        if target.ip().is_unspecified() {
+            anyhow::bail!("--udp {target}: send to the monitor's address, e.g. 127.0.0.1:47800");
+        }
+        return super::simulate_udp::run(&args, target, &stop);
     }
     if !args.pty {
         crate::term::refuse_binary_on_terminal()?;

@@ -9,6 +9,9 @@ use std::time::Instant;
 use anyhow::Context as _;
 
 use super::args::{MonitorArgs, SourceArgs, StartCalibration, describe_source};
+use crate::acquisition::allow::AllowList;
+use crate::acquisition::boards::BoardSettings;
+use crate::acquisition::udp::{UdpConnector, parse_udp_port};
 use crate::acquisition::{self, AcquisitionSettings, Connector, PortSpec, SerialConnector};
 use crate::config::{Config, SourceKind};
 use crate::engine::driver::{Driver, ReplayDrive};
@@ -97,7 +100,7 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
     if lsl {
         let source = match cfg.source.kind {
             SourceKind::Sim => "sim",
-            SourceKind::Serial => cfg.source.port.as_str(),
+            SourceKind::Serial | SourceKind::Udp => cfg.source.port.as_str(),
         };
         let clock = LslStamp::Session(crate::lsl::LslClock::for_epoch(epoch));
         engine.add_sink(Box::new(LslSink::new(&cfg.lsl, source, clock)));
@@ -113,11 +116,19 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
             baud: cfg.source.baud,
             read_timeout: acquisition::DEFAULT_READ_TIMEOUT,
         }),
+        SourceKind::Udp => Box::new(udp_connector(cfg, epoch)?),
     };
+    let allow =
+        AllowList::parse(&cfg.source.allow).map_err(|e| anyhow::anyhow!("source.allow: {e}"))?;
     let mut settings = AcquisitionSettings::new(PortSpec::Custom(connector));
     settings.baud = cfg.source.baud;
     settings.epoch = epoch;
-    let protocol = cfg.source.protocol;
+    settings.boards = BoardSettings { allow };
+    // Wireless boards speak the frame protocol; the UDP socket wraps their frames in it.
+    let protocol = match cfg.source.kind {
+        SourceKind::Udp => crate::protocol::Protocol::Frame,
+        _ => cfg.source.protocol,
+    };
     settings.decoder = Box::new(move || decoder_for(protocol));
     let (tx, rx) = std::sync::mpsc::channel();
     let what = describe_source(cfg, None);
@@ -125,6 +136,18 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
     Ok(Driver::Live(Box::new(LiveSession::new(
         engine, acq, rx, epoch,
     ))))
+}
+
+/// The UDP socket of `[source] port = "udp://ADDR:PORT"`, with the allow-list.
+fn udp_connector(cfg: &Config, epoch: Instant) -> anyhow::Result<UdpConnector> {
+    let bind = match parse_udp_port(&cfg.source.port) {
+        Some(Ok(a)) => a,
+        Some(Err(e)) => anyhow::bail!("{e}"),
+        None => anyhow::bail!("{}: not a udp:// port", cfg.source.port),
+    };
+    let allow =
+        AllowList::parse(&cfg.source.allow).map_err(|e| anyhow::anyhow!("source.allow: {e}"))?;
+    Ok(UdpConnector::new(bind, allow, epoch))
 }
 
 fn start_replay(

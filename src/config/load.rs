@@ -135,7 +135,7 @@ fn check_port_has_kind(layers: &[(&Path, &str, &toml::Table)]) -> Result<(), Con
             path,
             raw,
             "source.port",
-            "a port is set but source.kind is not, so the built-in simulator would run: add              kind = \"serial\" to [source] (or remove port)",
+            "a port is set but source.kind is not, so the built-in simulator would run: add              kind = \"serial\" (or \"udp\" for udp://) to [source] (or remove port)",
         )),
         None => Ok(()),
     }

@@ -22,6 +22,7 @@ pub fn validate(c: &Config) -> Result<(), (String, String)> {
         "1200 baud erases an Arduino Due's flash; refused",
     )?;
     check(c.source.baud >= 300, "source.baud", "must be at least 300")?;
+    validate_udp(c)?;
     for (i, s) in c.sensors.iter().enumerate() {
         let key = format!("sensor[{i}].segment");
         if c.sensors[..i].iter().any(|o| o.id == s.id) {
@@ -109,6 +110,36 @@ pub fn validate(c: &Config) -> Result<(), (String, String)> {
         )?;
     }
     Ok(())
+}
+
+/// `kind = "udp"` needs a `udp://` port; a `udp://` port needs `kind = "udp"`; allow-list
+/// entries must parse.
+fn validate_udp(c: &Config) -> Result<(), (String, String)> {
+    use crate::acquisition::udp::{UDP_SCHEME, parse_udp_port};
+    let is_udp = c.source.port.starts_with(UDP_SCHEME);
+    match c.source.kind {
+        super::SourceKind::Udp => match parse_udp_port(&c.source.port) {
+            Some(Ok(_)) => {}
+            Some(Err(e)) => return Err(("source.port".into(), e)),
+            None => {
+                return Err((
+                    "source.port".into(),
+                    "kind = \"udp\" needs a UDP port, e.g. port = \"udp://0.0.0.0:47800\"".into(),
+                ));
+            }
+        },
+        super::SourceKind::Serial if is_udp => {
+            return Err((
+                "source.kind".into(),
+                "a udp:// port needs kind = \"udp\" (kind = \"serial\" opens a serial device)"
+                    .into(),
+            ));
+        }
+        _ => {}
+    }
+    crate::acquisition::allow::AllowList::parse(&c.source.allow)
+        .map(|_| ())
+        .map_err(|e| ("source.allow".into(), e))
 }
 
 /// Largest simulated heading drift rate accepted, °/min.
