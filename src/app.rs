@@ -11,11 +11,13 @@ use glam::DVec3;
 
 use crate::keymap::Action;
 
+mod boards;
 mod refresh;
 mod setup;
 
 pub use setup::{AbsentView, IdentifiedView, SETUP_WARNING_SHOWN_S, SetupOverlay, SetupView};
 
+pub use boards::{BoardRow, BoardsView};
 pub use refresh::UNMAPPED;
 
 /// How long the joint-angle history chart reaches back, s.
@@ -357,6 +359,8 @@ pub struct App {
     pub thresholds: crate::config::Thresholds,
     /// Sensor set-up: identify, the guided assignment, the subject profile.
     pub setup: SetupView,
+    /// The wireless boards of a multi-board link (empty for a single device).
+    pub boards: BoardsView,
 }
 
 /// What an action asks the rest of the program to do, beyond changing view state.

@@ -97,13 +97,24 @@ fn split_main(main: Rect) -> (Rect, Rect) {
 
 /// Compute the layout for `sensor_rows` rows of sensors.
 pub fn areas(area: Rect, sensor_rows: u16, log: LogToggle) -> Areas {
+    areas_with_boards(area, sensor_rows, 0, log)
+}
+
+/// Compute the layout for `sensor_rows` rows of sensors and a boards box of `board_rows` rows
+/// under them (in the health area; 0 = none).
+pub fn areas_with_boards(area: Rect, sensor_rows: u16, board_rows: u16, log: LogToggle) -> Areas {
     let table_rows = sensor_rows + 3;
-    let compact = area.width < FULL_TABLE_WIDTH || area.height < table_rows + MAIN_MIN_ROWS + 2;
+    let health_rows = table_rows + board_rows;
+    let compact = area.width < FULL_TABLE_WIDTH || area.height < health_rows + MAIN_MIN_ROWS + 2;
     let tall = area.height >= LOG_MIN_ROWS;
     let rows = |on: bool, n: u16| Constraint::Length(if on { n } else { 0 });
     let [header, health, filter, main, below, footer] = Layout::vertical([
         Constraint::Length(1),
-        Constraint::Length(if compact { sensor_rows + 1 } else { table_rows }),
+        Constraint::Length(if compact {
+            sensor_rows + 1
+        } else {
+            health_rows
+        }),
         rows(area.height >= FILTER_MIN_ROWS, table_rows),
         Constraint::Fill(1),
         rows(log.below && tall, LOG_ROWS),
@@ -146,12 +157,23 @@ pub fn render(frame: &mut Frame, app: &App) {
         below: app.show_log,
         swapped: app.log_swapped,
     };
-    let a = areas(frame.area(), health::rows(app), toggle);
+    // The boards box goes under the sensors table, where the full table fits.
+    let boards = health::board_rows(app);
+    let mut a = areas_with_boards(frame.area(), health::rows(app), boards, toggle);
+    if a.compact && boards > 0 {
+        a = areas(frame.area(), health::rows(app), toggle);
+    }
     header::render(frame, a.header, app, &theme);
     if a.compact {
         health::render_compact(frame, a.health, app, &theme);
     } else {
-        health::render_with(frame, a.health, app, &theme, a.filter.height == 0);
+        let boards = if a.health.height > boards { boards } else { 0 };
+        let [sensors, board_box] =
+            Layout::vertical([Constraint::Fill(1), Constraint::Length(boards)]).areas(a.health);
+        health::render_with(frame, sensors, app, &theme, a.filter.height == 0);
+        if boards > 0 {
+            health::render_boards(frame, board_box, app, &theme);
+        }
     }
     if a.filter.height > 0 {
         filter::render(frame, a.filter, app, &theme);

@@ -50,6 +50,7 @@ impl App {
         }
         self.refresh_sensors(s);
         self.refresh_link(s);
+        self.refresh_boards(s);
         self.refresh_calibration(s);
         self.refresh_heading(s);
         self.refresh_kinematics(s);

@@ -14,8 +14,11 @@ use ratatui::style::{Modifier, Style};
 use ratatui::text::Span;
 use ratatui::widgets::{Block, Cell, Row, Table};
 
+mod boards;
 mod compact;
 mod hint;
+
+pub use boards::{render as render_boards, rows as board_rows};
 
 pub use compact::render_compact;
 use hint::{absent_hint, fitting, single_sensor_hint, title};

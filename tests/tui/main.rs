@@ -6,4 +6,5 @@
 #[allow(dead_code)] // shared with the other test binaries; this one uses part of it
 mod support;
 
+mod boards_pane;
 mod ui_snapshots;
