@@ -1,5 +1,6 @@
 //! Everything that makes a pseudo-terminal, in one process: the acquisition thread and the real
-//! binary against faulty streams on a pty, the simulator served on a pty, a fake board, the TUI
+//! binary against faulty streams on a pty (and, `udp_acquisition`, on a loopback UDP socket under
+//! a flood), the simulator served on a pty, a fake board, the TUI
 //! in a portable-pty screen (end to end, small terminals, terminal restore on signals), and the
 //! operator mistakes checked through one. One process so one lock covers every pty fd:
 //! `TTYPort::pair` and portable-pty's `openpty` make fds that are not close-on-exec at first, so
@@ -23,3 +24,4 @@ mod pty_simulate_cues;
 mod record_sources;
 mod recording_meta;
 mod terminal_restore;
+mod udp_acquisition;
