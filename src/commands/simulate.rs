@@ -73,6 +73,10 @@ pub struct SimulateArgs {
     /// clock and sequences from zero.
     #[arg(long, value_name = "BOARD@SECONDS", value_parser = crate::cli::values::reboot_at)]
     pub reboot: Option<(usize, f64)>,
+    /// With --udp: print the subject's true angles on stdout, 20 lines a second
+    /// (`truth SIM_TIME PLANE ELEVATION ROTATION ELBOW FOREARM`, s and °).
+    #[arg(long)]
+    pub truth: bool,
 }
 
 impl SimulateArgs {
@@ -86,6 +90,7 @@ impl SimulateArgs {
             (self.jitter_ms.is_some(), "--jitter-ms"),
             (self.skew_ppm.is_some(), "--skew-ppm"),
             (self.reboot.is_some(), "--reboot"),
+            (self.truth, "--truth"),
         ]
         .into_iter()
         .find_map(|(set, flag)| set.then_some(flag))

@@ -21,6 +21,8 @@ const TICK: Duration = Duration::from_millis(2);
 const RECV_BUF: usize = 2048;
 /// Milliseconds per second.
 const MS_PER_S: f64 = 1e3;
+/// Interval of the `--truth` lines, s.
+const TRUTH_PERIOD_S: f64 = 0.05;
 
 /// The boards and network the flags ask for.
 pub fn boards_settings(args: &SimulateArgs) -> anyhow::Result<BoardsSettings> {
@@ -64,7 +66,12 @@ pub fn run(args: &SimulateArgs, target: SocketAddrV4, stop: &AtomicBool) -> anyh
             s.set_nonblocking(true).context("UDP socket")?;
             let local = s.local_addr().context("UDP socket")?;
             let ids: Vec<String> = boards.ids(i).iter().map(u8::to_string).collect();
-            println!("board {i} {} sensors {}", local.port(), ids.join(","));
+            let (boot_us, skew) = boards.clock(i).unwrap_or_default();
+            println!(
+                "board {i} {} sensors {} boot_us {boot_us} skew_ppm {skew}",
+                local.port(),
+                ids.join(",")
+            );
             Ok(s)
         })
         .collect::<anyhow::Result<Vec<UdpSocket>>>()?;
@@ -78,10 +85,20 @@ pub fn run(args: &SimulateArgs, target: SocketAddrV4, stop: &AtomicBool) -> anyh
     let mut in_flight: Vec<Datagram> = Vec::new();
     let mut buf = vec![0u8; RECV_BUF];
     let (mut sent, mut failed) = (0u64, 0u64);
+    let mut next_truth_s = 0.0;
     while !stop.load(Ordering::Relaxed) {
         let now_s = start.elapsed().as_secs_f64();
         let end_s = args.duration.map_or(now_s, |d| now_s.min(d));
         boards.advance(end_s - boards.time_s(), &mut in_flight);
+        if args.truth && boards.time_s() >= next_truth_s {
+            next_truth_s = boards.time_s() + TRUTH_PERIOD_S;
+            let t = boards.time_s();
+            let a = boards.sim().truth_at(t).angles.values();
+            println!(
+                "truth {t:.6} {:.3} {:.3} {:.3} {:.3} {:.3}",
+                a[0], a[1], a[2], a[3], a[4]
+            );
+        }
         for (i, s) in sockets.iter().enumerate() {
             while let Ok((n, _)) = s.recv_from(&mut buf) {
                 boards.receive(i, &buf[..n.min(buf.len())], &mut in_flight);

@@ -209,6 +209,12 @@ impl SimBoards {
         self.boards.get(i).map_or(&[], |b| &b.ids)
     }
 
+    /// Board `i`'s clock at simulated time 0 (before any reboot), µs, and its skew, ppm.
+    pub fn clock(&self, i: usize) -> Option<(u32, f64)> {
+        let b = self.boards.get(i)?;
+        Some((b.boot_us, b.skew * US_PER_S))
+    }
+
     /// The simulated time at which board `i`'s clock read `t_us` (since its last boot).
     pub fn true_time_s(&self, i: usize, t_us: u32) -> Option<f64> {
         let b = self.boards.get(i)?;

@@ -10,3 +10,4 @@ mod support;
 mod config_fixtures;
 mod flag_walk;
 mod subject_cli;
+mod udp_cli;
