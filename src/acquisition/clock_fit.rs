@@ -19,8 +19,9 @@ use std::collections::VecDeque;
 
 /// Device time covered by one minimum bucket, s.
 pub const BUCKET_S: f64 = 0.25;
-/// Device time the fit looks back over, s.
-pub const WINDOW_S: f64 = 30.0;
+/// Device time the fit looks back over, s (a replay from mid-session fits exactly what the
+/// live monitor fitted once this much of it has passed).
+pub const WINDOW_S: f64 = 10.0;
 /// Shortest span of buckets from which a drift is fitted (before: offset only), s.
 pub const MIN_DRIFT_SPAN_S: f64 = 2.0;
 /// Largest drift believed, ppm (crystals are within ±50 ppm; beyond this the fit is noise).
@@ -29,7 +30,7 @@ pub const MAX_DRIFT_PPM: f64 = 1000.0;
 pub const REBOOT_STEP_US: u32 = 1_000_000;
 /// A PONG whose round trip is longer than this is not used (or not ours), s.
 pub const MAX_RTT_S: f64 = 1.0;
-/// PONGs remembered for the floor (about a minute at one a second).
+/// PONGs remembered for the floor at most (those of the last [`WINDOW_S`]).
 const PONGS_KEPT: usize = 64;
 /// Least-squares passes on the lower half of the points.
 const LOWER_HALF_PASSES: usize = 2;
@@ -117,7 +118,7 @@ pub struct Mapped {
 #[derive(Clone, Debug, Default)]
 pub struct ClockFit {
     clock: Unwrap,
-    /// Start of the open bucket (device s) and its lowest point.
+    /// The open bucket (its index on the grid of [`BUCKET_S`]) and its lowest point.
     bucket: Option<(f64, Point)>,
     /// Closed buckets' lowest points, oldest first.
     points: VecDeque<Point>,
@@ -203,22 +204,28 @@ impl ClockFit {
         self.bucket.map(|(_, p)| p.y)
     }
 
+    /// Buckets lie on a fixed grid of device time, so a replay that starts mid-session has
+    /// the live fit's very points (and line) once [`WINDOW_S`] of it has passed.
     fn add(&mut self, p: Point) {
         self.newest_x = self.newest_x.max(p.x);
+        let key = (p.x / BUCKET_S).floor();
         match &mut self.bucket {
-            Some((start, min)) if p.x < *start + BUCKET_S => {
+            Some((open, min)) if key == *open => {
                 if p.y < min.y {
                     *min = p;
                 }
                 return;
             }
+            // A reordered sample of a bucket already closed: it waited longer than the bucket's
+            // minimum did, so it cannot lower the envelope.
+            Some((open, _)) if key < *open => return,
             Some((_, min)) => {
                 let closed = *min;
                 self.points.push_back(closed);
             }
             None => {}
         }
-        self.bucket = Some((p.x, p));
+        self.bucket = Some((key, p));
         while self
             .points
             .front()
@@ -226,6 +233,7 @@ impl ClockFit {
         {
             self.points.pop_front();
         }
+        self.trips.retain(|t| t.x >= self.newest_x - WINDOW_S);
         self.refit();
     }
 

@@ -30,3 +30,4 @@ mod recording_truncation;
 mod replay_clock;
 mod session_damage;
 mod status_contract;
+mod udp_parity;
