@@ -767,12 +767,171 @@ fn fuse_probe(flag: &str) -> Result<(), String> {
     }
 }
 
+/// What `simulate --udp` sent in 0.6 s with `extra`: each datagram's source port, and the
+/// run's stdout.
+fn udp_sim(extra: &[&str]) -> (Vec<(u16, Vec<u8>)>, String) {
+    let sock = UdpSocket::bind("127.0.0.1:0").expect("bind");
+    sock.set_read_timeout(Some(Duration::from_millis(50)))
+        .expect("timeout");
+    let to = sock.local_addr().expect("addr").to_string();
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let reader = {
+        let done = std::sync::Arc::clone(&done);
+        std::thread::spawn(move || {
+            let (mut got, mut buf) = (Vec::new(), [0u8; 2048]);
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                if let Ok((n, from)) = sock.recv_from(&mut buf) {
+                    got.push((from.port(), buf[..n].to_vec()));
+                }
+            }
+            got
+        })
+    };
+    let mut a = vec!["simulate", "--udp", to.as_str(), "--duration", "0.6"];
+    a.extend(extra);
+    let o = run(&a);
+    std::thread::sleep(Duration::from_millis(100)); // the last datagrams on loopback
+    done.store(true, std::sync::atomic::Ordering::Relaxed);
+    let got = reader.join().expect("reader");
+    (got, String::from_utf8_lossy(&o.stdout).into_owned())
+}
+
+/// (msg_type, link_seq, sample t_us, sample_seq) of every frame of `d`.
+fn udp_frames(d: &[u8]) -> Vec<(u8, u16, u32, u16)> {
+    d.split(|b| *b == 0)
+        .filter_map(|c| armcap::protocol::frame::decode_frame(c).ok())
+        .map(|f| {
+            let s = armcap::protocol::frame::parse_sample_payload(&f.payload).ok();
+            (
+                f.msg_type,
+                f.link_seq,
+                s.map_or(0, |s| s.t_us),
+                s.map_or(0, |s| s.sample_seq),
+            )
+        })
+        .collect()
+}
+
+/// Some board's frames arrived with a link_seq behind the one before.
+fn reordered(got: &[(u16, Vec<u8>)]) -> bool {
+    let mut last: std::collections::BTreeMap<u16, u16> = Default::default();
+    got.iter().any(|(port, d)| {
+        udp_frames(d).iter().any(|(_, seq, _, _)| {
+            let back = last.get(port).is_some_and(|l| seq < l);
+            last.insert(*port, *seq);
+            back
+        })
+    })
+}
+
+/// Board `port`'s clock rate over its samples: µs of its clock per sample period.
+fn clock_rate(got: &[(u16, Vec<u8>)]) -> Option<f64> {
+    let port = got.first()?.0;
+    let s: Vec<(u32, u16)> = got
+        .iter()
+        .filter(|(p, _)| *p == port)
+        .flat_map(|(_, d)| udp_frames(d))
+        .filter(|f| f.0 == armcap::protocol::frame::msg::SAMPLE)
+        .map(|f| (f.2, f.3))
+        .collect();
+    let (a, b) = (s.first()?, s.last()?);
+    let periods = f64::from(b.1.wrapping_sub(a.1));
+    (periods > 0.0).then(|| f64::from(b.0.wrapping_sub(a.0)) / periods)
+}
+
+fn simulate_udp_probe(flag: &str) -> Result<(), String> {
+    let ports =
+        |got: &[(u16, Vec<u8>)]| got.iter().map(|(p, _)| *p).collect::<BTreeSet<u16>>().len();
+    let (base, base_out) = udp_sim(&[]);
+    match flag {
+        "udp" => (!base.is_empty())
+            .then_some(())
+            .ok_or_else(|| "no datagram arrived".to_string()),
+        "boards" => differ(
+            ports(&udp_sim(&["--boards", "0,1,2"]).0),
+            ports(&base),
+            "boards",
+        ),
+        "loss" => differ(udp_sim(&["--loss", "1"]).0.is_empty(), false, "loss"),
+        "duplicate" => {
+            let (got, _) = udp_sim(&["--duplicate", "1"]);
+            let twice = got.windows(2).filter(|w| w[0] == w[1]).count();
+            differ(twice > got.len() / 3, false, "duplicate")
+        }
+        "reorder" => differ(
+            reordered(&udp_sim(&["--reorder", "0.5"]).0),
+            false,
+            "reorder",
+        ),
+        "jitter_ms" => differ(
+            reordered(&udp_sim(&["--jitter-ms", "100"]).0),
+            reordered(&base),
+            "jitter",
+        ),
+        "skew_ppm" => {
+            let fast = clock_rate(&udp_sim(&["--boards", "0,1,2", "--skew-ppm", "1000"]).0);
+            let plain = clock_rate(&udp_sim(&["--boards", "0,1,2"]).0);
+            match (fast, plain) {
+                (Some(f), Some(p)) if (f / p - 1.001).abs() < 2e-4 => Ok(()),
+                other => Err(format!("clock rates {other:?}")),
+            }
+        }
+        "reboot" => {
+            let (got, _) = udp_sim(&["--boards", "0,1,2", "--reboot", "0@0.02"]);
+            let hellos = got
+                .iter()
+                .flat_map(|(_, d)| udp_frames(d))
+                .filter(|f| f.0 == armcap::protocol::frame::msg::HELLO && f.1 == 0)
+                .count();
+            (hellos == 2)
+                .then_some(())
+                .ok_or(format!("{hellos} HELLOs numbered 0"))
+        }
+        "truth" => {
+            let (_, out) = udp_sim(&["--truth"]);
+            differ(
+                out.contains("\ntruth "),
+                base_out.contains("\ntruth "),
+                "truth lines",
+            )
+        }
+        other => Err(format!("no probe for simulate flag {other}")),
+    }
+}
+
 fn simulate_probe(flag: &str) -> Result<(), String> {
     let bytes = |extra: &[&str]| {
         let mut a = vec!["simulate", "--duration", "0.5"];
         a.extend(extra);
         run(&a).stdout
     };
+    let udp_flags = [
+        "udp",
+        "boards",
+        "loss",
+        "duplicate",
+        "reorder",
+        "jitter_ms",
+        "skew_ppm",
+        "reboot",
+        "truth",
+    ];
+    if udp_flags.contains(&flag) {
+        if flag != "udp" {
+            let spelled = format!("--{}", flag.replace('_', "-"));
+            let value = match flag {
+                "boards" => Some("0/1"),
+                "skew_ppm" => Some("5"),
+                "reboot" => Some("0@1"),
+                "truth" => None,
+                _ => Some("0.1"),
+            };
+            let mut a = vec!["simulate", "--duration", "0.1", spelled.as_str()];
+            a.extend(value);
+            refused(&run(&a), &spelled)?;
+        }
+        return simulate_udp_probe(flag);
+    }
     match flag {
         "pty" => {
             let o = run(&["simulate", "--pty", "--duration", "0.3"]);
@@ -806,6 +965,29 @@ fn simulate_probe(flag: &str) -> Result<(), String> {
 
 fn ports_probe(flag: &str) -> Result<(), String> {
     match flag {
+        "udp" => {
+            let o = run(&["ports", "--udp", "127.0.0.1:0", "--listen", "0.2"]);
+            ok(&o)?;
+            let text = String::from_utf8_lossy(&o.stdout);
+            text.starts_with("udp://127.0.0.1:")
+                .then_some(())
+                .ok_or(format!("not a UDP listing: {text}"))
+        }
+        "listen" => {
+            let listing = |extra: &[&str]| {
+                let mut a = vec!["ports", "--udp", "127.0.0.1:0"];
+                a.extend(extra);
+                let started = Instant::now();
+                let o = run(&a);
+                (o.status.success(), started.elapsed())
+            };
+            let (short_ok, short) = listing(&["--listen", "0.2"]);
+            let (long_ok, long) = listing(&[]);
+            refused(&run(&["ports", "--listen", "1"]), "--listen")?;
+            (short_ok && long_ok && long > short + Duration::from_secs(1))
+                .then_some(())
+                .ok_or(format!("--listen 0.2 took {short:?}, the default {long:?}"))
+        }
         "json" => {
             let a = run(&["ports", "--json"]);
             let b = run(&["ports"]);

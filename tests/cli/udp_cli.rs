@@ -266,3 +266,42 @@ fn ports_lists_the_boards_it_hears_on_a_udp_port() {
         "{text}"
     );
 }
+
+#[test]
+fn serial_only_flags_on_a_udp_port_are_refused() {
+    for (extra, says) in [
+        (&["--baud", "9600"][..], "--baud"),
+        (&["--protocol", "text"][..], "--protocol text"),
+        (&["--speed", "2"][..], "--speed"),
+    ] {
+        let mut a = vec![
+            "monitor",
+            "--headless",
+            "--config",
+            CONFIG,
+            "--port",
+            "udp://127.0.0.1:0",
+        ];
+        a.extend(extra);
+        a.extend(["--duration", "0.5"]);
+        let o = Command::new(env!("CARGO_BIN_EXE_armcap"))
+            .args(&a)
+            .output()
+            .expect("run");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && e.contains(says), "{extra:?}: {e}");
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_armcap"))
+        .args([
+            "monitor",
+            "--headless",
+            "--config",
+            CONFIG,
+            "--port",
+            "udp://[::]:47800",
+        ])
+        .output()
+        .expect("run");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("IPv4"), "{e}");
+}
