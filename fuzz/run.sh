@@ -10,7 +10,8 @@ budget="${1:-60}"
 shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(decode_frame decode_teapot decode_text decode_auto config_parse
-    session_raw session_events session_meta session_samples csv_samples csv_process csv_fuse)
+    session_raw session_events session_meta session_samples csv_samples csv_process csv_fuse
+    udp_datagrams)
 target_dir="${CARGO_TARGET_DIR:-target}"
 timeout_s="${TIMEOUT_S:-30}"
 triple="$(rustc -vV | sed -n 's/^host: //p')"
