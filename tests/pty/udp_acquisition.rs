@@ -418,3 +418,109 @@ fn host_frames_reach_the_board_that_sent_and_nobody_else() {
     );
     let _ = neighbour_at;
 }
+
+/// Percentile `p` (0..1) of sorted `v`.
+fn percentile(v: &[Duration], p: f64) -> Duration {
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Latency from a datagram's arrival to the output frame it completes, on loopback: five boards
+/// at 200 Hz (one SAMPLE per datagram, its `t_us` on the session clock) sent by this process,
+/// taken in by the real socket, queue, acquisition thread and decoder chain, then by the engine
+/// as the monitor takes events (block once, take what is queued). A frame for instant `t_k` is
+/// made just before the first sample later than `t_k` is applied, so "applied" is when the
+/// frame it completes exists. Prints median, p90, p99 and max. Not part of the default suite (a
+/// timing, on a shared machine):
+/// `cargo test --release --test pty udp_latency -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn udp_latency_from_datagram_to_output_frame() {
+    use armcap::config::Config;
+    use armcap::engine::{Engine, EngineOptions};
+    const SECONDS: f64 = 8.0;
+    let epoch = Instant::now();
+    let conn = UdpConnector::new(
+        "127.0.0.1:0".parse().expect("addr"),
+        AllowList::default(),
+        epoch,
+    );
+    let mut s = AcquisitionSettings::new(PortSpec::Custom(Box::new(conn)));
+    s.epoch = epoch;
+    let (tx, rx) = channel();
+    let acq = acquisition::spawn(s, tx).expect("acquisition");
+    let port = loop {
+        if let Ok(Event::Link(LinkState::Connected { path })) = rx.recv_timeout(WAIT) {
+            break path
+                .rsplit(':')
+                .next()
+                .and_then(|p| p.parse::<u16>().ok())
+                .expect("port");
+        }
+    };
+    let to = SocketAddrV4::new(std::net::Ipv4Addr::LOCALHOST, port);
+    let sent = std::sync::Arc::new(std::sync::Mutex::new(std::collections::HashMap::new()));
+    let sender = {
+        let sent = std::sync::Arc::clone(&sent);
+        std::thread::spawn(move || {
+            let socks: Vec<UdpSocket> = (0..5).map(|_| socket().0).collect();
+            let mut k = 0u32;
+            while k < (SECONDS * 200.0) as u32 {
+                let due = Duration::from_secs_f64(f64::from(k) / 200.0);
+                std::thread::sleep(due.saturating_sub(epoch.elapsed()));
+                for (b, s) in socks.iter().enumerate() {
+                    let f = RawSampleFrame {
+                        sensor_id: b as u8,
+                        sample_seq: k as u16,
+                        t_us: epoch.elapsed().as_micros() as u32,
+                        quat: Some([16384, 0, 0, 0]),
+                        ..RawSampleFrame::default()
+                    };
+                    let mut d = Vec::new();
+                    frame::encode_sample(k as u16, &f, &mut d);
+                    let at = Instant::now();
+                    if s.send_to(&d, to).is_ok() {
+                        sent.lock().expect("lock").insert((b as u8, k as u16), at);
+                    }
+                }
+                k += 1;
+            }
+        })
+    };
+    let mut engine = Engine::new(&Config::default(), EngineOptions::default());
+    let mut lat = Vec::new();
+    let until = epoch + Duration::from_secs_f64(SECONDS + 0.5);
+    while Instant::now() < until {
+        let Ok(first) = rx.recv_timeout(Duration::from_millis(50)) else {
+            continue;
+        };
+        let queued: Vec<Event> = std::iter::once(first).chain(rx.try_iter()).collect();
+        for ev in queued {
+            let now = epoch.elapsed().as_secs_f64();
+            let key = match &ev {
+                Event::Sample(s) => s.sample.seq.map(|q| (s.sample.sensor_id, q.value as u16)),
+                _ => None,
+            };
+            let _ = engine.on_acquisition_event(&ev, now);
+            let applied = Instant::now();
+            if let Some(at) = key.and_then(|k| sent.lock().expect("lock").get(&k).copied()) {
+                lat.push(applied.duration_since(at));
+            }
+        }
+        let _ = engine.on_frame(epoch.elapsed().as_secs_f64());
+    }
+    sender.join().expect("sender");
+    acq.shutdown();
+    lat.sort_unstable();
+    assert!(lat.len() > 5000, "{} samples measured", lat.len());
+    let (p50, p90, p99) = (
+        percentile(&lat, 0.5),
+        percentile(&lat, 0.9),
+        percentile(&lat, 0.99),
+    );
+    println!(
+        "datagram → output frame over {} samples: median {p50:?}, p90 {p90:?}, p99 {p99:?}, max {:?}",
+        lat.len(),
+        lat[lat.len() - 1]
+    );
+    assert!(p99 < Duration::from_millis(5), "p99 {p99:?}");
+}
