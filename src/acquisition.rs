@@ -13,6 +13,7 @@ pub mod boards;
 pub mod chunks;
 pub mod clock_fit;
 pub mod health;
+pub mod multi;
 pub mod source;
 mod thread;
 pub mod timebase;

@@ -55,6 +55,9 @@ pub struct SourceConfig {
     /// an optional port (`192.168.1.0/24`, `10.0.0.7:47800`), and the radio MACs of boards
     /// behind an ESP-NOW dongle (`24:6f:28:aa:bb:cc`).
     pub allow: Vec<String>,
+    /// More ports read beside `port` as one link (serial paths and at most one `udp://`): a
+    /// wired board for the torso and wireless arm boards. Frame protocol only.
+    pub also: Vec<String>,
 }
 
 impl Default for SourceConfig {
@@ -65,6 +68,7 @@ impl Default for SourceConfig {
             baud: 115_200,
             protocol: Protocol::Auto,
             allow: Vec::new(),
+            also: Vec::new(),
         }
     }
 }

@@ -152,8 +152,10 @@ pub struct SerialConnector {
     pub read_timeout: Duration,
 }
 
-impl Connector for SerialConnector {
-    fn connect(&mut self) -> Result<Connection, OpenError> {
+impl SerialConnector {
+    /// Open the port once: the native handle (for a reader that also writes from another
+    /// thread through a clone) and the path actually opened.
+    pub fn open_native(&self) -> Result<(serialport::TTYPort, String), OpenError> {
         let shown = self.path.display().to_string();
         let resolved = resolve(&self.path)?;
         check_port_path(&resolved).map_err(|e| match e {
@@ -169,9 +171,16 @@ impl Connector for SerialConnector {
             .map_err(|e| open_error(&shown, &e))?;
         // The Due's native port sends nothing until DTR is asserted; ptys refuse the ioctl.
         let _ = serialport::SerialPort::write_data_terminal_ready(&mut port, true);
+        Ok((port, resolved.display().to_string()))
+    }
+}
+
+impl Connector for SerialConnector {
+    fn connect(&mut self) -> Result<Connection, OpenError> {
+        let (port, path) = self.open_native()?;
         Ok(Connection {
             source: Box::new(SerialSource { port }),
-            path: resolved.display().to_string(),
+            path,
         })
     }
 

@@ -15,6 +15,7 @@ use std::collections::HashMap;
 use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, UdpSocket};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
+
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -125,28 +126,99 @@ pub struct IntakeStats {
 
 /// Counters shared by the receive thread and the source.
 #[derive(Debug, Default)]
-struct Counters {
-    datagrams: AtomicU64,
-    bytes: AtomicU64,
-    accepted: AtomicU64,
-    frames: AtomicU64,
-    not_allowed: AtomicU64,
-    oversized: AtomicU64,
-    empty: AtomicU64,
-    malformed: AtomicU64,
-    truncated: AtomicU64,
-    bad_frames: AtomicU64,
-    frame_too_long: AtomicU64,
-    rate_limited: AtomicU64,
-    queue_full: AtomicU64,
-    too_many_senders: AtomicU64,
-    queued: AtomicU64,
-    queue_max: AtomicU64,
-    rejected: Mutex<Vec<String>>,
+pub(crate) struct Counters {
+    pub(crate) datagrams: AtomicU64,
+    pub(crate) bytes: AtomicU64,
+    pub(crate) accepted: AtomicU64,
+    pub(crate) frames: AtomicU64,
+    pub(crate) not_allowed: AtomicU64,
+    pub(crate) oversized: AtomicU64,
+    pub(crate) empty: AtomicU64,
+    pub(crate) malformed: AtomicU64,
+    pub(crate) truncated: AtomicU64,
+    pub(crate) bad_frames: AtomicU64,
+    pub(crate) frame_too_long: AtomicU64,
+    pub(crate) rate_limited: AtomicU64,
+    pub(crate) queue_full: AtomicU64,
+    pub(crate) too_many_senders: AtomicU64,
+    pub(crate) queued: AtomicU64,
+    pub(crate) queue_max: AtomicU64,
+    pub(crate) rejected: Mutex<Vec<String>>,
 }
 
 fn bump(c: &AtomicU64, n: u64) {
     c.fetch_add(n, Ordering::Relaxed);
+}
+
+/// What [`Outbox::push`] did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Pushed {
+    /// Nothing to send (no good frame).
+    Empty,
+    /// Queued, with this many frames.
+    Queued(u32),
+    /// The queue was full: dropped (counted).
+    Full,
+    /// Nobody reads the queue any more.
+    Gone,
+}
+
+/// The bounded queue of wrapped frames to the acquisition thread, shared by every intake of
+/// one source (the UDP socket, extra serial ports): it numbers the envelopes in queue order, so
+/// the stream's own `link_seq` has no gaps but the queue's drops.
+pub(crate) struct Outbox {
+    tx: SyncSender<Vec<u8>>,
+    seq: Mutex<u16>,
+    counters: Arc<Counters>,
+}
+
+impl Outbox {
+    /// An outbox of `capacity` items and the receiving end.
+    pub(crate) fn new(
+        capacity: usize,
+        counters: Arc<Counters>,
+    ) -> (Arc<Outbox>, Receiver<Vec<u8>>) {
+        let (tx, rx) = std::sync::mpsc::sync_channel(capacity.max(1));
+        let o = Outbox {
+            tx,
+            seq: Mutex::new(0),
+            counters,
+        };
+        (Arc::new(o), rx)
+    }
+
+    /// Build one item with `make(first_seq, out)` (returning the frames it wrote) and queue it.
+    pub(crate) fn push(&self, make: impl FnOnce(u16, &mut Vec<u8>) -> u32) -> Pushed {
+        let mut seq = self
+            .seq
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut out = Vec::new();
+        let frames = make(*seq, &mut out);
+        if frames == 0 {
+            return Pushed::Empty;
+        }
+        let c = &self.counters;
+        let queued = c.queued.fetch_add(1, Ordering::Relaxed) + 1;
+        match self.tx.try_send(out) {
+            Ok(()) => {
+                c.queue_max.fetch_max(queued, Ordering::Relaxed);
+                *seq = seq.wrapping_add(frames as u16);
+                bump(&c.frames, u64::from(frames));
+                Pushed::Queued(frames)
+            }
+            Err(e) => {
+                c.queued.fetch_sub(1, Ordering::Relaxed);
+                match e {
+                    TrySendError::Full(_) => {
+                        bump(&c.queue_full, 1);
+                        Pushed::Full
+                    }
+                    TrySendError::Disconnected(_) => Pushed::Gone,
+                }
+            }
+        }
+    }
 }
 
 /// A token bucket: `rate` per second, holding [`BURST_S`] of it.
@@ -289,8 +361,9 @@ impl UdpConnector {
     }
 }
 
-impl Connector for UdpConnector {
-    fn connect(&mut self) -> Result<Connection, OpenError> {
+impl UdpConnector {
+    /// Open the socket and start its receive thread, queueing into `outbox`.
+    pub(crate) fn open_intake(&self, outbox: &Arc<Outbox>) -> Result<UdpIntake, OpenError> {
         let sock = self.open_socket()?;
         let local = sock
             .local_addr()
@@ -302,15 +375,13 @@ impl Connector for UdpConnector {
         let send = sock.try_clone().map_err(other)?;
         let senders: Senders = Arc::default();
         let stop = Arc::new(AtomicBool::new(false));
-        let (tx, rx) = std::sync::mpsc::sync_channel(self.queue);
         let mut intake = Intake {
             sock,
             allow: self.allow.clone(),
             epoch: self.epoch,
             counters: Arc::clone(&self.counters),
             senders: Arc::clone(&senders),
-            tx,
-            seq: 0,
+            outbox: Arc::clone(outbox),
             stop: Arc::clone(&stop),
             total: Budget::new(TOTAL_FRAMES_PER_S, Instant::now()),
             scratch: Vec::new(),
@@ -319,19 +390,34 @@ impl Connector for UdpConnector {
             .name(UDP_THREAD.into())
             .spawn(move || intake.run())
             .map_err(other)?;
+        Ok(UdpIntake {
+            send,
+            senders,
+            local,
+            stop,
+            join: Some(join),
+        })
+    }
+
+    /// The counters of this connector's intakes.
+    pub(crate) fn counters(&self) -> Arc<Counters> {
+        Arc::clone(&self.counters)
+    }
+}
+
+impl Connector for UdpConnector {
+    fn connect(&mut self) -> Result<Connection, OpenError> {
+        let (outbox, rx) = Outbox::new(self.queue, Arc::clone(&self.counters));
+        let intake = self.open_intake(&outbox)?;
+        let path = format!("{UDP_SCHEME}{}", intake.local);
         Ok(Connection {
             source: Box::new(UdpSource {
-                rx,
-                pending: Vec::new(),
-                send,
-                senders,
+                rx: Queue::new(rx, Arc::clone(&self.counters)),
+                intake,
                 counters: Arc::clone(&self.counters),
                 capacity: self.queue as u64,
-                bind: local.clone(),
-                stop,
-                join: Some(join),
             }),
-            path: format!("{UDP_SCHEME}{local}"),
+            path,
         })
     }
 
@@ -347,8 +433,7 @@ struct Intake {
     epoch: Instant,
     counters: Arc<Counters>,
     senders: Senders,
-    tx: SyncSender<Vec<u8>>,
-    seq: u16,
+    outbox: Arc<Outbox>,
     stop: Arc<AtomicBool>,
     total: Budget,
     scratch: Vec<u8>,
@@ -392,40 +477,28 @@ impl Intake {
             bump(&c.oversized, 1);
             return true;
         }
-        let mut out = Vec::with_capacity(data.len() + data.len() / 2 + 32);
+        // Charged before decoding: every delimiter may end a frame.
+        let at_most = data.iter().filter(|b| **b == 0).count().max(1);
+        if !self.within_budget(from, u32::try_from(at_most).unwrap_or(u32::MAX)) {
+            return true;
+        }
         let mut scratch = std::mem::take(&mut self.scratch);
-        let w = wrap_datagram(from, rx_us, data, self.seq, &mut scratch, &mut out);
+        let mut w = Wrapped::default();
+        let pushed = self.outbox.push(|seq, out| {
+            w = wrap_datagram(from, rx_us, data, seq, &mut scratch, out);
+            w.frames
+        });
         self.scratch = scratch;
         bump(&c.bad_frames, u64::from(w.bad));
         bump(&c.frame_too_long, u64::from(w.too_long));
         bump(&c.truncated, u64::from(w.truncated));
-        if w.frames == 0 {
-            bump(&c.malformed, 1);
-            return true;
+        match pushed {
+            Pushed::Empty => bump(&c.malformed, 1),
+            Pushed::Queued(_) => bump(&c.accepted, 1),
+            Pushed::Full => {}
+            Pushed::Gone => return false,
         }
-        if !self.within_budget(from, w.frames) {
-            return true;
-        }
-        let queued = c.queued.fetch_add(1, Ordering::Relaxed) + 1;
-        match self.tx.try_send(out) {
-            Ok(()) => {
-                c.queue_max.fetch_max(queued, Ordering::Relaxed);
-                self.seq = self.seq.wrapping_add(w.frames as u16);
-                bump(&c.accepted, 1);
-                bump(&c.frames, u64::from(w.frames));
-                true
-            }
-            Err(e) => {
-                c.queued.fetch_sub(1, Ordering::Relaxed);
-                match e {
-                    TrySendError::Full(_) => {
-                        bump(&c.queue_full, 1);
-                        true
-                    }
-                    TrySendError::Disconnected(_) => false,
-                }
-            }
-        }
+        true
     }
 
     /// Note the sender and charge `frames` to its budget and the total one; `false` (counted)
@@ -475,20 +548,61 @@ fn remember_rejected(c: &Counters, from: SocketAddr) {
     r.push(s);
 }
 
-/// The open socket as a [`Source`]: wrapped datagrams in arrival order.
-struct UdpSource {
+/// The receiving end of an [`Outbox`], read as a byte stream.
+pub(crate) struct Queue {
     rx: Receiver<Vec<u8>>,
     pending: Vec<u8>,
+    counters: Arc<Counters>,
+}
+
+impl Queue {
+    /// Read from `rx`, noting each item taken in `counters`.
+    pub(crate) fn new(rx: Receiver<Vec<u8>>, counters: Arc<Counters>) -> Queue {
+        Queue {
+            rx,
+            pending: Vec::new(),
+            counters,
+        }
+    }
+
+    /// As [`Source::read`]: what is queued, waiting up to the receive timeout.
+    pub(crate) fn read(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
+        if self.pending.is_empty() {
+            match self.rx.recv_timeout(RECV_TIMEOUT) {
+                Ok(bytes) => {
+                    self.counters.queued.fetch_sub(1, Ordering::Relaxed);
+                    self.pending = bytes;
+                }
+                Err(RecvTimeoutError::Timeout) => return Ok(0),
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(LinkError::Disconnected(
+                        "the receive threads stopped".into(),
+                    ));
+                }
+            }
+        }
+        let n = self.pending.len().min(buf.len());
+        buf[..n].copy_from_slice(&self.pending[..n]);
+        self.pending.drain(..n);
+        Ok(n)
+    }
+}
+
+/// An open UDP socket's receive thread and what sends to its boards.
+pub(crate) struct UdpIntake {
     send: UdpSocket,
     senders: Senders,
-    counters: Arc<Counters>,
-    capacity: u64,
-    bind: String,
+    local: String,
     stop: Arc<AtomicBool>,
     join: Option<JoinHandle<()>>,
 }
 
-impl UdpSource {
+impl UdpIntake {
+    /// The socket's local address.
+    pub(crate) fn local(&self) -> &str {
+        &self.local
+    }
+
     /// Senders heard recently enough to get host → board frames.
     fn live_senders(&self) -> Vec<SocketAddrV4> {
         let now = Instant::now();
@@ -514,10 +628,47 @@ impl UdpSource {
             let _ = self.send.send_to(&wire, *a);
         }
     }
+
+    /// One host → device frame (decoded bytes): a SEND_TO to a board heard here goes to it (to
+    /// every one for the broadcast tag), any other frame to every board heard; `false` if the
+    /// frame is a SEND_TO for a board this socket does not know.
+    pub(crate) fn write_frame(&self, dec: &[u8]) -> bool {
+        let everyone = self.live_senders();
+        if dec.len() < 6 || dec[1] != msg::SEND_TO {
+            self.send_frame(&everyone, dec);
+            return true;
+        }
+        let Some((tag, inner)) = parse_send_to(&dec[4..dec.len() - 2]) else {
+            return true;
+        };
+        if tag == BoardTag::BROADCAST {
+            self.send_frame(&everyone, inner);
+            true
+        } else if everyone.contains(&tag.to_ipv4()) {
+            self.send_frame(&[tag.to_ipv4()], inner);
+            true
+        } else {
+            false
+        }
+    }
+
+    /// Senders heard within [`SENDER_LIVE_S`].
+    pub(crate) fn senders(&self) -> u64 {
+        self.live_senders().len() as u64
+    }
+}
+
+impl Drop for UdpIntake {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(j) = self.join.take() {
+            let _ = j.join();
+        }
+    }
 }
 
 /// The inner frame and board tag of a SEND_TO payload (layout ≥ 1), if well formed.
-fn parse_send_to(p: &[u8]) -> Option<(BoardTag, &[u8])> {
+pub(crate) fn parse_send_to(p: &[u8]) -> Option<(BoardTag, &[u8])> {
     use crate::protocol::frame::SEND_TO_HEADER_LEN;
     let (&layout, rest) = p.split_first()?;
     let header = usize::from(*rest.first()?);
@@ -529,88 +680,66 @@ fn parse_send_to(p: &[u8]) -> Option<(BoardTag, &[u8])> {
     Some((BoardTag(mac), &p[header..]))
 }
 
+/// Counters as the status reports them.
+pub(crate) fn stats(c: &Counters, bind: &str, capacity: u64, senders: u64) -> IntakeStats {
+    let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+    IntakeStats {
+        bind: bind.to_string(),
+        datagrams: g(&c.datagrams),
+        bytes: g(&c.bytes),
+        accepted: g(&c.accepted),
+        frames: g(&c.frames),
+        not_allowed: g(&c.not_allowed),
+        oversized: g(&c.oversized),
+        empty: g(&c.empty),
+        malformed: g(&c.malformed),
+        truncated: g(&c.truncated),
+        bad_frames: g(&c.bad_frames),
+        frame_too_long: g(&c.frame_too_long),
+        rate_limited: g(&c.rate_limited),
+        queue_full: g(&c.queue_full),
+        too_many_senders: g(&c.too_many_senders),
+        queue_max: g(&c.queue_max),
+        queue_capacity: capacity,
+        senders,
+        rejected: c
+            .rejected
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone(),
+    }
+}
+
+/// The open socket as a [`Source`]: wrapped datagrams in arrival order.
+struct UdpSource {
+    rx: Queue,
+    intake: UdpIntake,
+    counters: Arc<Counters>,
+    capacity: u64,
+}
+
 impl Source for UdpSource {
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
-        if self.pending.is_empty() {
-            match self.rx.recv_timeout(RECV_TIMEOUT) {
-                Ok(bytes) => {
-                    self.counters.queued.fetch_sub(1, Ordering::Relaxed);
-                    self.pending = bytes;
-                }
-                Err(RecvTimeoutError::Timeout) => return Ok(0),
-                Err(RecvTimeoutError::Disconnected) => {
-                    return Err(LinkError::Disconnected(
-                        "the UDP receive thread stopped".into(),
-                    ));
-                }
-            }
-        }
-        let n = self.pending.len().min(buf.len());
-        buf[..n].copy_from_slice(&self.pending[..n]);
-        self.pending.drain(..n);
-        Ok(n)
+        self.rx.read(buf)
     }
 
     fn write(&mut self, bytes: &[u8]) -> Result<(), LinkError> {
-        let everyone = self.live_senders();
         let mut dec = Vec::new();
         for enc in bytes.split(|b| *b == 0).filter(|c| !c.is_empty()) {
-            if decode_frame_into(enc, &mut dec).is_err() || dec.len() < 6 {
-                continue;
-            }
-            if dec[1] != msg::SEND_TO {
-                self.send_frame(&everyone, &dec);
-                continue;
-            }
-            let Some((tag, inner)) = parse_send_to(&dec[4..dec.len() - 2]) else {
-                continue;
-            };
-            if tag == BoardTag::BROADCAST {
-                self.send_frame(&everyone, inner);
-            } else if everyone.contains(&tag.to_ipv4()) {
-                self.send_frame(&[tag.to_ipv4()], inner);
+            if decode_frame_into(enc, &mut dec).is_ok() {
+                self.intake.write_frame(&dec);
             }
         }
         Ok(())
     }
 
     fn intake(&self) -> Option<IntakeStats> {
-        let c = &self.counters;
-        let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
-        Some(IntakeStats {
-            bind: self.bind.clone(),
-            datagrams: g(&c.datagrams),
-            bytes: g(&c.bytes),
-            accepted: g(&c.accepted),
-            frames: g(&c.frames),
-            not_allowed: g(&c.not_allowed),
-            oversized: g(&c.oversized),
-            empty: g(&c.empty),
-            malformed: g(&c.malformed),
-            truncated: g(&c.truncated),
-            bad_frames: g(&c.bad_frames),
-            frame_too_long: g(&c.frame_too_long),
-            rate_limited: g(&c.rate_limited),
-            queue_full: g(&c.queue_full),
-            too_many_senders: g(&c.too_many_senders),
-            queue_max: g(&c.queue_max),
-            queue_capacity: self.capacity,
-            senders: self.live_senders().len() as u64,
-            rejected: c
-                .rejected
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner)
-                .clone(),
-        })
-    }
-}
-
-impl Drop for UdpSource {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(j) = self.join.take() {
-            let _ = j.join();
-        }
+        Some(stats(
+            &self.counters,
+            self.intake.local(),
+            self.capacity,
+            self.intake.senders(),
+        ))
     }
 }
 

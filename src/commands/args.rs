@@ -16,9 +16,10 @@ pub struct SourceArgs {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Serial port path, `udp://ADDR:PORT` for wireless boards on UDP (e.g.
-    /// `udp://0.0.0.0:47800`), or `sim` for the built-in simulated subject.
+    /// `udp://0.0.0.0:47800`), or `sim` for the built-in simulated subject. Given more than
+    /// once, every port is read as one link (a wired board and wireless boards; frame protocol).
     #[arg(long, short = 'p', value_name = "PATH|udp://ADDR:PORT|sim")]
-    pub port: Option<String>,
+    pub port: Vec<String>,
     /// Baud rate, 300..4000000 (1200 is refused: it erases an Arduino Due).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(300..=4_000_000))]
     pub baud: Option<u32>,
@@ -90,7 +91,11 @@ impl SourceArgs {
     pub fn or(self, fallback: SourceArgs) -> SourceArgs {
         SourceArgs {
             config: self.config.or(fallback.config),
-            port: self.port.or(fallback.port),
+            port: if self.port.is_empty() {
+                fallback.port
+            } else {
+                self.port
+            },
             baud: self.baud.or(fallback.baud),
             protocol: self.protocol.or(fallback.protocol),
             duration: self.duration.or(fallback.duration),
@@ -108,7 +113,7 @@ impl SourceArgs {
 
     /// True if any flag was given.
     pub fn is_set(&self) -> bool {
-        let a = self.config.is_some() || self.port.is_some() || self.baud.is_some();
+        let a = self.config.is_some() || !self.port.is_empty() || self.baud.is_some();
         let b = self.protocol.is_some() || self.duration.is_some() || self.heading.is_some();
         let c = self.side.is_some() || self.osc.is_some() || self.calibrate.is_some() || self.lsl;
         let c = c || self.heading_correction.is_some();
@@ -170,7 +175,7 @@ impl MonitorArgs {
         if self.replay.is_some() {
             let s = &self.source;
             let live = [
-                (s.port.is_some(), "--port"),
+                (!s.port.is_empty(), "--port"),
                 (s.baud.is_some(), "--baud"),
                 (s.protocol.is_some(), "--protocol"),
             ];
@@ -206,7 +211,11 @@ pub fn resolve_config(args: &MonitorArgs) -> anyhow::Result<Config> {
 pub fn resolve_source_config(args: &SourceArgs) -> anyhow::Result<Config> {
     let files = config::config_files(args.config.as_deref());
     let mut cfg = config::load_layered(&files)?;
-    if let Some(p) = &args.port {
+    if let Some((p, more)) = args.port.split_first() {
+        if more.iter().chain([p]).any(|x| x == "sim") && !more.is_empty() {
+            anyhow::bail!("--port sim is the built-in simulator: it does not mix with other ports");
+        }
+        cfg.source.also = more.to_vec();
         if p == "sim" {
             cfg.source.kind = SourceKind::Sim;
         } else if p.starts_with(crate::acquisition::udp::UDP_SCHEME) {
@@ -228,8 +237,13 @@ pub fn resolve_source_config(args: &SourceArgs) -> anyhow::Result<Config> {
     }
     args.overrides().apply(&mut cfg);
     config::validate(&cfg).map_err(|(key, msg)| anyhow::anyhow!("command line: {key}: {msg}"))?;
-    if cfg.source.kind == SourceKind::Udp {
+    if cfg.source.kind == SourceKind::Udp && cfg.source.also.is_empty() {
         refuse_serial_flags_on_udp(args)?;
+    }
+    if !cfg.source.also.is_empty() && cfg.source.kind == SourceKind::Sim {
+        anyhow::bail!(
+            "source.also adds ports beside a serial or UDP source.port, not the simulator"
+        );
     }
     Ok(cfg)
 }
@@ -305,6 +319,10 @@ pub fn describe_source(cfg: &Config, replay: Option<&Path>) -> String {
     match (replay, cfg.source.kind) {
         (Some(dir), _) => format!("replay {}", dir.display()),
         (None, SourceKind::Sim) => "simulator".into(),
-        (None, SourceKind::Serial | SourceKind::Udp) => cfg.source.port.clone(),
+        (None, SourceKind::Serial | SourceKind::Udp) => std::iter::once(&cfg.source.port)
+            .chain(&cfg.source.also)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join(" + "),
     }
 }

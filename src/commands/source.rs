@@ -11,6 +11,7 @@ use anyhow::Context as _;
 use super::args::{MonitorArgs, SourceArgs, StartCalibration, describe_source};
 use crate::acquisition::allow::AllowList;
 use crate::acquisition::boards::BoardSettings;
+use crate::acquisition::multi::MultiConnector;
 use crate::acquisition::udp::{UdpConnector, parse_udp_port};
 use crate::acquisition::{self, AcquisitionSettings, Connector, PortSpec, SerialConnector};
 use crate::config::{Config, SourceKind};
@@ -106,6 +107,7 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
         engine.add_sink(Box::new(LslSink::new(&cfg.lsl, source, clock)));
     }
     let connector: Box<dyn Connector> = match cfg.source.kind {
+        _ if !cfg.source.also.is_empty() => Box::new(multi_connector(cfg, epoch)?),
         SourceKind::Sim => {
             let sim = SimConnector::new(cfg.simulator.clone(), speed);
             engine.set_probe(sim.probe());
@@ -124,8 +126,10 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
     settings.baud = cfg.source.baud;
     settings.epoch = epoch;
     settings.boards = BoardSettings { allow };
-    // Wireless boards speak the frame protocol; the UDP socket wraps their frames in it.
+    // Wireless boards speak the frame protocol; the UDP socket (and a multi-port link) wraps
+    // their frames in it.
     let protocol = match cfg.source.kind {
+        _ if !cfg.source.also.is_empty() => crate::protocol::Protocol::Frame,
         SourceKind::Udp => crate::protocol::Protocol::Frame,
         _ => cfg.source.protocol,
     };
@@ -148,6 +152,31 @@ fn udp_connector(cfg: &Config, epoch: Instant) -> anyhow::Result<UdpConnector> {
     let allow =
         AllowList::parse(&cfg.source.allow).map_err(|e| anyhow::anyhow!("source.allow: {e}"))?;
     Ok(UdpConnector::new(bind, allow, epoch))
+}
+
+/// `port` and `also` as one link: the serial paths and the UDP port.
+fn multi_connector(cfg: &Config, epoch: Instant) -> anyhow::Result<MultiConnector> {
+    let mut serial = Vec::new();
+    let mut udp = None;
+    for p in std::iter::once(&cfg.source.port).chain(&cfg.source.also) {
+        match parse_udp_port(p) {
+            Some(Ok(a)) => udp = Some(a),
+            Some(Err(e)) => anyhow::bail!("{e}"),
+            None => {
+                crate::acquisition::source::check_port_path(std::path::Path::new(p))?;
+                serial.push(PathBuf::from(p));
+            }
+        }
+    }
+    let allow =
+        AllowList::parse(&cfg.source.allow).map_err(|e| anyhow::anyhow!("source.allow: {e}"))?;
+    Ok(MultiConnector::new(
+        &serial,
+        cfg.source.baud,
+        udp,
+        allow,
+        epoch,
+    ))
 }
 
 fn start_replay(

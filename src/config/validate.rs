@@ -138,8 +138,40 @@ fn validate_udp(c: &Config) -> Result<(), (String, String)> {
         _ => {}
     }
     crate::acquisition::allow::AllowList::parse(&c.source.allow)
-        .map(|_| ())
-        .map_err(|e| ("source.allow".into(), e))
+        .map_err(|e| ("source.allow".to_string(), e))?;
+    validate_also(c)
+}
+
+/// `also`: serial paths and at most one UDP port (with `port`), all speaking the frame protocol.
+fn validate_also(c: &Config) -> Result<(), (String, String)> {
+    use crate::acquisition::udp::{UDP_SCHEME, parse_udp_port};
+    if c.source.also.is_empty() {
+        return Ok(());
+    }
+    let mut udp = usize::from(c.source.kind == super::SourceKind::Udp);
+    for p in &c.source.also {
+        match parse_udp_port(p) {
+            Some(Ok(_)) => udp += 1,
+            Some(Err(e)) => return Err(("source.also".into(), e)),
+            None if p.starts_with(UDP_SCHEME) || p == "sim" => {
+                return Err(("source.also".into(), format!("`{p}` is not a port")));
+            }
+            None => {}
+        }
+    }
+    check(
+        udp <= 1,
+        "source.also",
+        "one UDP port at most (it takes every board's datagrams)",
+    )?;
+    check(
+        matches!(
+            c.source.protocol,
+            crate::protocol::Protocol::Auto | crate::protocol::Protocol::Frame
+        ),
+        "source.protocol",
+        "several ports are read as one link of frames: frame (or auto)",
+    )
 }
 
 /// Largest simulated heading drift rate accepted, °/min.

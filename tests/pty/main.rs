@@ -25,3 +25,4 @@ mod record_sources;
 mod recording_meta;
 mod terminal_restore;
 mod udp_acquisition;
+mod udp_mixed;
