@@ -477,15 +477,16 @@ impl Intake {
             bump(&c.oversized, 1);
             return true;
         }
-        // Charged before decoding: every delimiter may end a frame.
-        let at_most = data.iter().filter(|b| **b == 0).count().max(1);
-        if !self.within_budget(from, u32::try_from(at_most).unwrap_or(u32::MAX)) {
-            return true;
-        }
         let mut scratch = std::mem::take(&mut self.scratch);
-        let mut w = Wrapped::default();
-        let pushed = self.outbox.push(|seq, out| {
+        let (mut w, mut over) = (Wrapped::default(), false);
+        let outbox = Arc::clone(&self.outbox);
+        // Wrapped under the outbox's numbering; only its good frames are charged to the budgets.
+        let pushed = outbox.push(|seq, out| {
             w = wrap_datagram(from, rx_us, data, seq, &mut scratch, out);
+            if w.frames > 0 && !self.within_budget(from, w.frames) {
+                over = true;
+                return 0;
+            }
             w.frames
         });
         self.scratch = scratch;
@@ -493,6 +494,7 @@ impl Intake {
         bump(&c.frame_too_long, u64::from(w.too_long));
         bump(&c.truncated, u64::from(w.truncated));
         match pushed {
+            Pushed::Empty if over => {}
             Pushed::Empty => bump(&c.malformed, 1),
             Pushed::Queued(_) => bump(&c.accepted, 1),
             Pushed::Full => {}

@@ -12,9 +12,11 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<()> {
     if let Some(dir) = &args.replay {
         cfg = super::source::replay_config(dir, &cfg, &args.source)?;
     } else if args.speed.is_some() && cfg.source.kind != SourceKind::Sim {
-        anyhow::bail!(
-            "--speed works with --replay or the built-in simulator, not a serial or UDP port"
-        );
+        let what = match cfg.source.kind {
+            SourceKind::Udp => "a UDP port",
+            _ => "a serial port",
+        };
+        anyhow::bail!("--speed works with --replay or the built-in simulator, not {what}");
     }
     if args.headless {
         super::headless::run_monitor(&args, &cfg)

@@ -246,6 +246,11 @@ fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
         }
         good
     });
+    // The floods start once the board is in (a board's first frames give the baseline its
+    // loss is counted from).
+    m.until("the board's first frames", |m| {
+        m.samples.iter().any(|s| s.sample.sensor_id == 0)
+    });
     // The neighbour: 10 000 datagrams/s of valid frames, paced in 10 ms batches.
     let flood = std::thread::spawn(move || {
         let (start, mut sent) = (Instant::now(), 0u64);

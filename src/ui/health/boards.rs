@@ -1,9 +1,10 @@
 //! The wireless boards under the sensors: one row per board (address, state, sensors, rate,
-//! lost frames, round trip, clock drift, RSSI, battery, a note), a conflict of sensor ids at
-//! its foot, and what the UDP socket dropped in its title. Shown only for a link with several
-//! boards, and only where the full table fits.
+//! lost frames, round trip, latency, clock offset and drift, RSSI, battery, a note), a conflict
+//! of sensor ids at its foot, and what the UDP socket dropped in its title. Shown only for a
+//! link with several boards, and only where the full table fits.
 //!
-//! Must not change the columns of the sensors table.
+//! Owns the boards box's columns and wording of its title lines. Must not change the columns of
+//! the sensors table nor read anything but the view model.
 
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Rect};
@@ -51,6 +52,7 @@ fn cells<'a>(b: &BoardRow, app: &App, theme: &Theme) -> Vec<Cell<'a>> {
         ),
         Cell::from(opt(b.rtt_ms, |r| format!("{r:.1}"))),
         Cell::from(opt(b.latency_ms, |r| format!("{r:.1}"))),
+        Cell::from(opt(b.offset_s, |o| format!("{o:+.3}"))),
         Cell::from(opt(b.drift_ppm, |d| format!("{d:+.0}"))),
         Cell::from(opt(b.rssi_dbm, |r| r.to_string())),
         Cell::from(opt(b.battery_mv, |v| format!("{:.2}", f64::from(v) / 1e3))),
@@ -64,7 +66,8 @@ fn cells<'a>(b: &BoardRow, app: &App, theme: &Theme) -> Vec<Cell<'a>> {
 /// Draw the boards box into `area`.
 pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let header = [
-        "board", "state", "ids", "Hz", "lost", "rtt ms", "lat ms", "ppm", "dBm", "V", "",
+        "board", "state", "ids", "Hz", "lost", "rtt ms", "lat ms", "offset s", "ppm", "dBm", "V",
+        "",
     ];
     let widths = [
         Constraint::Length(21),
@@ -74,6 +77,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Constraint::Length(5),
         Constraint::Length(6),
         Constraint::Length(6),
+        Constraint::Length(10),
         Constraint::Length(5),
         Constraint::Length(4),
         Constraint::Length(5),
