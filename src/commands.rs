@@ -10,6 +10,7 @@ pub mod headless;
 pub mod monitor;
 pub mod output;
 pub mod ports;
+pub mod ports_udp;
 pub mod process;
 pub mod record;
 pub mod simulate;

@@ -221,7 +221,10 @@ impl HealthTracker {
                 self.link = Some(l.clone());
             }
             Event::Link(LinkState::Connected { .. }) => self.on_connected(),
-            Event::Link(_) | Event::CaptureStarted { .. } | Event::CaptureStopped => {}
+            Event::Link(_)
+            | Event::CaptureStarted { .. }
+            | Event::CaptureStopped
+            | Event::Boards(_) => {}
         }
     }
 

@@ -90,6 +90,7 @@ impl App {
         }
         self.refresh_sensors(s);
         self.refresh_link(s);
+        self.refresh_boards(s);
         self.refresh_calibration(s);
         self.refresh_arms(s);
         self.refresh_setup(s);

@@ -9,6 +9,10 @@ use std::time::Instant;
 use anyhow::Context as _;
 
 use super::args::{MonitorArgs, SourceArgs, StartCalibration, describe_source};
+use crate::acquisition::allow::AllowList;
+use crate::acquisition::boards::BoardSettings;
+use crate::acquisition::multi::MultiConnector;
+use crate::acquisition::udp::{UdpConnector, parse_udp_port};
 use crate::acquisition::{self, AcquisitionSettings, Connector, PortSpec, SerialConnector};
 use crate::config::{Config, SourceKind};
 use crate::engine::driver::{Driver, ReplayDrive};
@@ -102,7 +106,7 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
     if lsl {
         let source = match cfg.source.kind {
             SourceKind::Sim => "sim",
-            SourceKind::Serial => cfg.source.port.as_str(),
+            SourceKind::Serial | SourceKind::Udp => cfg.source.port.as_str(),
         };
         let clock = LslStamp::Session(crate::lsl::LslClock::for_epoch(epoch));
         engine.add_sink(Box::new(LslSink::new(
@@ -113,6 +117,7 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
         )));
     }
     let connector: Box<dyn Connector> = match cfg.source.kind {
+        _ if !cfg.source.also.is_empty() => Box::new(multi_connector(cfg, epoch)?),
         SourceKind::Sim => {
             let sim = SimConnector::new(cfg.simulator.clone(), speed);
             engine.set_probe(sim.probe());
@@ -123,11 +128,21 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
             baud: cfg.source.baud,
             read_timeout: acquisition::DEFAULT_READ_TIMEOUT,
         }),
+        SourceKind::Udp => Box::new(udp_connector(cfg, epoch)?),
     };
+    let allow =
+        AllowList::parse(&cfg.source.allow).map_err(|e| anyhow::anyhow!("source.allow: {e}"))?;
     let mut settings = AcquisitionSettings::new(PortSpec::Custom(connector));
     settings.baud = cfg.source.baud;
     settings.epoch = epoch;
-    let protocol = cfg.source.protocol;
+    settings.boards = BoardSettings { allow };
+    // Wireless boards speak the frame protocol; the UDP socket (and a multi-port link) wraps
+    // their frames in it.
+    let protocol = match cfg.source.kind {
+        _ if !cfg.source.also.is_empty() => crate::protocol::Protocol::Frame,
+        SourceKind::Udp => crate::protocol::Protocol::Frame,
+        _ => cfg.source.protocol,
+    };
     settings.decoder = Box::new(move || decoder_for(protocol));
     let (tx, rx) = std::sync::mpsc::channel();
     let what = describe_source(cfg, None);
@@ -135,6 +150,43 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
     Ok(Driver::Live(Box::new(LiveSession::new(
         engine, acq, rx, epoch,
     ))))
+}
+
+/// The UDP socket of `[source] port = "udp://ADDR:PORT"`, with the allow-list.
+fn udp_connector(cfg: &Config, epoch: Instant) -> anyhow::Result<UdpConnector> {
+    let bind = match parse_udp_port(&cfg.source.port) {
+        Some(Ok(a)) => a,
+        Some(Err(e)) => anyhow::bail!("{e}"),
+        None => anyhow::bail!("{}: not a udp:// port", cfg.source.port),
+    };
+    let allow =
+        AllowList::parse(&cfg.source.allow).map_err(|e| anyhow::anyhow!("source.allow: {e}"))?;
+    Ok(UdpConnector::new(bind, allow, epoch))
+}
+
+/// `port` and `also` as one link: the serial paths and the UDP port.
+fn multi_connector(cfg: &Config, epoch: Instant) -> anyhow::Result<MultiConnector> {
+    let mut serial = Vec::new();
+    let mut udp = None;
+    for p in std::iter::once(&cfg.source.port).chain(&cfg.source.also) {
+        match parse_udp_port(p) {
+            Some(Ok(a)) => udp = Some(a),
+            Some(Err(e)) => anyhow::bail!("{e}"),
+            None => {
+                crate::acquisition::source::check_port_path(std::path::Path::new(p))?;
+                serial.push(PathBuf::from(p));
+            }
+        }
+    }
+    let allow =
+        AllowList::parse(&cfg.source.allow).map_err(|e| anyhow::anyhow!("source.allow: {e}"))?;
+    Ok(MultiConnector::new(
+        &serial,
+        cfg.source.baud,
+        udp,
+        allow,
+        epoch,
+    ))
 }
 
 fn start_replay(

@@ -35,6 +35,7 @@ fn validate_source_and_sensors(c: &Config) -> Result<(), (String, String)> {
         "1200 baud erases an Arduino Due's flash; refused",
     )?;
     check(c.source.baud >= 300, "source.baud", "must be at least 300")?;
+    validate_udp(c)?;
     let arms = c.body.arms();
     let mut seen = Vec::with_capacity(c.sensors.len());
     for (i, s) in c.sensors.iter().enumerate() {
@@ -149,6 +150,68 @@ fn validate_simulator(sim: &SimSettings) -> Result<(), (String, String)> {
         )?;
     }
     Ok(())
+}
+
+/// `kind = "udp"` needs a `udp://` port; a `udp://` port needs `kind = "udp"`; allow-list
+/// entries must parse.
+fn validate_udp(c: &Config) -> Result<(), (String, String)> {
+    use crate::acquisition::udp::{UDP_SCHEME, parse_udp_port};
+    let is_udp = c.source.port.starts_with(UDP_SCHEME);
+    match c.source.kind {
+        super::SourceKind::Udp => match parse_udp_port(&c.source.port) {
+            Some(Ok(_)) => {}
+            Some(Err(e)) => return Err(("source.port".into(), e)),
+            None => {
+                return Err((
+                    "source.port".into(),
+                    "kind = \"udp\" needs a UDP port, e.g. port = \"udp://0.0.0.0:47800\"".into(),
+                ));
+            }
+        },
+        super::SourceKind::Serial if is_udp => {
+            return Err((
+                "source.kind".into(),
+                "a udp:// port needs kind = \"udp\" (kind = \"serial\" opens a serial device)"
+                    .into(),
+            ));
+        }
+        _ => {}
+    }
+    crate::acquisition::allow::AllowList::parse(&c.source.allow)
+        .map_err(|e| ("source.allow".to_string(), e))?;
+    validate_also(c)
+}
+
+/// `also`: serial paths and at most one UDP port (with `port`), all speaking the frame protocol.
+fn validate_also(c: &Config) -> Result<(), (String, String)> {
+    use crate::acquisition::udp::{UDP_SCHEME, parse_udp_port};
+    if c.source.also.is_empty() {
+        return Ok(());
+    }
+    let mut udp = usize::from(c.source.kind == super::SourceKind::Udp);
+    for p in &c.source.also {
+        match parse_udp_port(p) {
+            Some(Ok(_)) => udp += 1,
+            Some(Err(e)) => return Err(("source.also".into(), e)),
+            None if p.starts_with(UDP_SCHEME) || p == "sim" => {
+                return Err(("source.also".into(), format!("`{p}` is not a port")));
+            }
+            None => {}
+        }
+    }
+    check(
+        udp <= 1,
+        "source.also",
+        "one UDP port at most (it takes every board's datagrams)",
+    )?;
+    check(
+        matches!(
+            c.source.protocol,
+            crate::protocol::Protocol::Auto | crate::protocol::Protocol::Frame
+        ),
+        "source.protocol",
+        "several ports are read as one link of frames: frame (or auto)",
+    )
 }
 
 /// Largest simulated heading drift rate accepted, °/min.

@@ -6,5 +6,6 @@
 #[allow(dead_code)] // shared with the other test binaries; this one uses part of it
 mod support;
 
+mod boards_pane;
 mod ui_replay;
 mod ui_snapshots;

@@ -33,6 +33,7 @@ impl Engine {
                 self.source_label(),
                 self.link(),
                 self.health().link_backlog_lost_frames(),
+                self.boards(),
             ),
             sensors: Keyed(sensor_statuses(self, now_s)),
             calibration: calibration_status(self, now_s),
@@ -70,6 +71,11 @@ impl Engine {
                 .absent_sensors(now_s)
                 .iter()
                 .map(ToString::to_string)
+                .chain(
+                    self.boards()
+                        .into_iter()
+                        .flat_map(|b| b.conflicts.iter().map(ToString::to_string)),
+                )
                 .collect(),
         }
     }
@@ -104,8 +110,10 @@ fn link_status(
     source: &str,
     l: Option<&crate::acquisition::LinkSnapshot>,
     backlog_lost: u64,
+    boards: Option<&crate::acquisition::boards::BoardsReport>,
 ) -> LinkStatus {
     let s = l.map(|l| l.stats).unwrap_or_default();
+    let (boards, udp, dongle) = super::boards::views(boards);
     LinkStatus {
         source: source.to_string(),
         state: l.map_or(LinkPhase::Connecting, |l| match l.state {
@@ -128,6 +136,9 @@ fn link_status(
         reconnects: l.map_or(0, |l| l.reconnects),
         protocol: l.map(|l| l.protocol),
         paused: l.is_some_and(|l| l.paused),
+        boards,
+        udp,
+        dongle,
     }
 }
 
