@@ -116,12 +116,11 @@ fn write_hierarchy(out: &mut String, body: &BvhBody) {
 /// sampled every `frame_time_s`.
 pub fn write_bvh(out: &mut String, body: &BvhBody, frame_time_s: f64, frames: &[[DQuat; 3]]) {
     write_hierarchy(out, body);
-    // Shortest text that parses back to the same f64: 1/120 s is 0.008333333333333333, so a
-    // reader's 1 / Frame Time is the rate to the last bit (6 decimals would make it 120.0048).
     let _ = writeln!(
         out,
-        "MOTION\nFrames: {}\nFrame Time: {frame_time_s}",
-        frames.len()
+        "MOTION\nFrames: {}\nFrame Time: {}",
+        frames.len(),
+        frame_time_text(frame_time_s)
     );
     for g in frames {
         let zero = 0.0_f64;
@@ -169,12 +168,15 @@ mod tests {
             assert_eq!(frame_time_text(1.0 / rate), text);
             assert_eq!(text.parse::<f64>(), Ok(1.0 / rate));
         }
-        let mut out = String::new();
-        write_bvh(&mut out, &body, 1.0 / 120.0, &[]);
-        assert!(
-            out.contains("Frames: 0\nFrame Time: 0.008333333333333333\n"),
-            "{out}"
-        );
+        // The writer prints it so (it once printed `{dt}`: `0.01` at 100 Hz).
+        for (rate, text) in [(120.0, "0.008333333333333333"), (100.0, "0.0100000000")] {
+            let mut out = String::new();
+            write_bvh(&mut out, &body, 1.0 / rate, &[]);
+            assert!(
+                out.contains(&format!("Frames: 0\nFrame Time: {text}\n")),
+                "{out}"
+            );
+        }
     }
 
     #[test]
