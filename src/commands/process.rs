@@ -256,12 +256,9 @@ fn csv_options(args: &ProcessArgs) -> anyhow::Result<ProcessOptions> {
     .apply(&mut cfg);
     crate::config::validate(&cfg)
         .map_err(|(key, msg)| anyhow::anyhow!("command line: {key}: {msg}"))?;
-    let correction = cfg.calibration.heading_correction_mode();
-    if args.causal && correction == crate::heading::HeadingCorrection::Off {
-        anyhow::bail!(
-            "--causal says how the heading correction is applied, and it is off here (turn it \
-             on with --heading-correction elbow)"
-        );
+    if let Some(why) = crate::engine::export::causal_without_correction(&cfg).filter(|_| args.causal)
+    {
+        anyhow::bail!("{why}");
     }
     let mut aliases = args.sensor.clone();
     // The config's sensor ids name sensors too (a CSV whose sensor column holds ids).

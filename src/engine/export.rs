@@ -230,6 +230,7 @@ pub fn run(
     opts: &ExportOptions,
 ) -> Result<(Config, OfflineRun), RecordingError> {
     let (cfg, notes) = session_config(&session.meta, opts)?;
+    refuse_idle_flags(&cfg, opts)?;
     let offline = OfflineOptions {
         calibrate: opts.calibrate.clone(),
         sampling: opts.rate_hz.map(|rate_hz| Sampling::Grid { rate_hz }),
@@ -252,6 +253,7 @@ pub fn export_session(
 ) -> Result<(String, Vec<String>), RecordingError> {
     let mut out = String::new();
     if format == Format::Osim {
+        refuse_motion_flags(opts)?;
         let (cfg, notes) = session_config(&session.meta, opts)?;
         crate::recording::osim::write_osim(&mut out, &cfg.body_model());
         return Ok((out, notes));
@@ -264,6 +266,9 @@ pub fn export_session(
              of samples.csv)"
                 .to_string(),
         ));
+    }
+    if let Some(t) = opts.from_t_s {
+        check_from(t, &run.frames)?;
     }
     let model = cfg.body_model();
     let rate = run.rate_hz.unwrap_or(FALLBACK_RATE_HZ);
@@ -278,8 +283,84 @@ pub fn export_session(
         .iter()
         .filter(|f| f.output.is_some() && f.t_s >= from)
         .collect();
+    if let (Some(t), true) = (opts.from_t_s, calibrated.is_empty()) {
+        return Err(RecordingError::Unsupported(format!(
+            "--from {} s: no frame at or after it has a calibration in force",
+            crate::input::shown(t)
+        )));
+    }
     write_frames(&mut out, format, &calibrated, &model, rate)?;
     Ok((out, run.notes))
+}
+
+/// `--from T` past the last frame writes nothing: refused, saying where the session ends.
+fn check_from(t: f64, frames: &[OutputFrame]) -> Result<(), RecordingError> {
+    let end = match frames.last() {
+        Some(f) if f.t_s + super::sampler::INSTANT_EPS_S >= t => return Ok(()),
+        Some(f) => format!("the session ends at {:.3} s", f.t_s),
+        None => "the session has no frames".to_string(),
+    };
+    Err(RecordingError::Unsupported(format!(
+        "--from {} s: nothing to write: {end}",
+        crate::input::shown(t)
+    )))
+}
+
+/// The OpenSim model holds the body (side, segment lengths), nothing of the motion: a flag
+/// about the motion would be ignored, so it is refused.
+fn refuse_motion_flags(opts: &ExportOptions) -> Result<(), RecordingError> {
+    let flags = [
+        (!opts.calibrate.is_empty(), "--calibrate"),
+        (opts.heading.is_some(), "--heading"),
+        (opts.rate_hz.is_some(), "--rate"),
+        (opts.fusion.is_some(), "--fusion"),
+        (opts.offline_fusion, "--offline"),
+        (opts.from_t_s.is_some(), "--from"),
+        (opts.heading_correction.is_some(), "--heading-correction"),
+        (opts.causal, "--causal"),
+        (opts.torso_forward.is_some(), "--torso-forward"),
+        (opts.stillness_deg.is_some(), "--stillness-deg"),
+    ];
+    match flags.iter().find(|(set, _)| *set) {
+        Some((_, flag)) => Err(RecordingError::Unsupported(format!(
+            "{flag} has no effect on --format osim: the model holds the subject's body (--side \
+             and --segments apply), not the motion"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Why `--causal` would do nothing with `cfg`: it says how the elbow heading correction runs,
+/// and the correction is off.
+pub fn causal_without_correction(cfg: &Config) -> Option<String> {
+    (cfg.calibration.heading_correction_mode() == crate::heading::HeadingCorrection::Off).then(
+        || {
+            "--causal says how the elbow heading correction is applied, and it is off here \
+             (shared headings or --heading-correction off): drop --causal, or turn the \
+             correction on with --heading-correction elbow"
+                .to_string()
+        },
+    )
+}
+
+/// `--causal` and `--offline` where they would change nothing are refused.
+fn refuse_idle_flags(cfg: &Config, opts: &ExportOptions) -> Result<(), RecordingError> {
+    if let Some(why) = causal_without_correction(cfg).filter(|_| opts.causal) {
+        return Err(RecordingError::Unsupported(why));
+    }
+    let host_fused = match opts.fusion {
+        Some(mode) => mode != Mode::Board,
+        None => cfg.sensors.iter().any(|s| s.fusion != Mode::Board),
+    };
+    if opts.offline_fusion && !host_fused {
+        return Err(RecordingError::Unsupported(
+            "--offline smooths the host fusion, and every sensor of this session uses the \
+             board's own orientation (fusion = board): add --fusion host-6d or host-9d to fuse \
+             its raw channels on the host"
+                .to_string(),
+        ));
+    }
+    Ok(())
 }
 
 /// Write the joint-angle formats (CSV, BVH at `rate`, MOT) of calibrated frames.

@@ -11,6 +11,7 @@ mod support;
 mod csv_rows;
 mod engine_parity;
 mod export_cli;
+mod export_flags;
 mod export_formats;
 mod headless_engine;
 mod interop_scripts;
