@@ -82,8 +82,8 @@ pub struct SensorView {
     pub norm_error: f64,
     /// Age of the latest sample, ms (None if never).
     pub age_ms: Option<f64>,
-    /// Latest quaternion w, x, y, z (as used by kinematics).
-    pub quat_wxyz: [f64; 4],
+    /// Latest quaternion w, x, y, z (as used by kinematics); `None` before the first.
+    pub quat_wxyz: Option<[f64; 4]>,
     /// Seconds since this sensor was last calibrated.
     pub calibrated_ago_s: Option<f64>,
     /// Where the board is wired (armcap firmware's HELLO), e.g. `Wire ch0`.

@@ -704,6 +704,7 @@ impl Engine {
         else {
             return Vec::new();
         };
+        let stock = self.one_sensor_stock_stream(now_s);
         self.pipeline
             .sensors()
             .filter(|(id, _)| {
@@ -719,8 +720,19 @@ impl Engine {
                     .device
                     .as_ref()
                     .map(|d| d.sensors.iter().any(|s| s.id == id)),
+                stock_stream: stock,
             })
             .collect()
+    }
+
+    /// The protocol of a stock i2cdevlib sketch's stream (teapot, text) carrying one sensor:
+    /// the other sensors need the armcap firmware, whatever the wiring.
+    fn one_sensor_stock_stream(&self, now_s: f64) -> Option<crate::protocol::Protocol> {
+        use crate::protocol::Protocol;
+        let protocol = self.link()?.protocol;
+        let snapshot = self.health.snapshot(now_s);
+        let streaming = snapshot.sensors.iter().filter(|s| s.samples > 0).count();
+        (matches!(protocol, Protocol::Teapot | Protocol::Text) && streaming == 1).then_some(protocol)
     }
 
     fn marker(&mut self, label: Option<String>, now_s: f64) -> Result<String, String> {

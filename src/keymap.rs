@@ -82,7 +82,7 @@ const ORBIT_STEP_DEG: i16 = 15;
 pub enum KeyContext {
     /// Live and replay.
     Always,
-    /// Only on a live source (recording).
+    /// Only on a live source (recording, the magnetometer calibration).
     Live,
     /// Only with `--replay DIR`.
     Replay,
@@ -113,6 +113,8 @@ pub struct KeyHelp {
     pub long: &'static str,
     /// Footer rank: lower ranks are shown first when the line is short of room (0 = always).
     pub rank: u8,
+    /// Footer rank while recording, when it differs (the marker key matters then).
+    pub rank_recording: Option<u8>,
     /// When it applies.
     pub context: KeyContext,
     /// One key press that triggers it (the table test checks it does).
@@ -133,6 +135,7 @@ const fn key(
         short,
         long,
         rank,
+        rank_recording: None,
         context: KeyContext::Always,
         example,
     }
@@ -152,6 +155,7 @@ const fn replay_key(
         short,
         long,
         rank,
+        rank_recording: None,
         context: KeyContext::Replay,
         example,
     }
@@ -229,6 +233,7 @@ pub const HELP: &[KeyHelp] = &[
     },
     KeyHelp {
         context: KeyContext::Live,
+        rank_recording: Some(2),
         ..key(
             "m",
             "m",
@@ -238,14 +243,17 @@ pub const HELP: &[KeyHelp] = &[
             KeyCode::Char('m'),
         )
     },
-    key(
-        "M",
-        "M",
-        "mag cal",
-        "magnetometer calibration",
-        7,
-        KeyCode::Char('M'),
-    ),
+    KeyHelp {
+        context: KeyContext::Live,
+        ..key(
+            "M",
+            "M",
+            "mag cal",
+            "magnetometer calibration",
+            7,
+            KeyCode::Char('M'),
+        )
+    },
     key(
         "Space",
         "␣",

@@ -144,10 +144,13 @@ impl Worker {
                     }
                 }
                 Err(e) if e.is_permanent() => {
-                    // Retrying cannot help: say why once and wait for a reconnect command.
-                    self.set_state(LinkState::Disconnected {
+                    // Retrying cannot help: say why once and wait for a reconnect command. The
+                    // reason and `Stopped` go out back to back (no report between), which is
+                    // how the event log tells this from a failure that is retried.
+                    self.state = LinkState::Disconnected {
                         reason: e.to_string(),
-                    });
+                    };
+                    self.emit(Event::Link(self.state.clone()));
                     self.set_state(LinkState::Stopped);
                     if self.wait_while_stopped() {
                         return None;

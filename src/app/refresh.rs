@@ -115,7 +115,7 @@ impl App {
             .iter()
             .map(|(seg, h)| SensorView {
                 segment: seg.name().into(),
-                quat_wxyz: h.quat.unwrap_or([0.0; 4]),
+                quat_wxyz: h.quat,
                 calibrated_ago_s: cal_ago,
                 slot: h.slot.clone(),
                 ..sensor_view(h)

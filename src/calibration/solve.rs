@@ -124,6 +124,11 @@ impl CalibrationQuality {
         if let Some([ua, fa]) = self.t_to_n_angle_deg {
             parts.push(format!("arm swing T→N {ua:.1}°/{fa:.1}° (ideal 90°)"));
         }
+        if let Some([t, ua, fa]) = self.heading_change_deg {
+            parts.push(format!(
+                "headings moved {t:+.1}°/{ua:+.1}°/{fa:+.1}° (torso/upper arm/forearm)"
+            ));
+        }
         if let Some(s) = self.heading_spread_deg {
             parts.push(format!("sensors' headings differ by {s:.1}°"));
         }
@@ -268,8 +273,11 @@ impl Calibration {
             residual[i] = rotation_angle(swing, DQuat::IDENTITY).to_degrees();
         }
         let mut quality = CalibrationQuality::new(CalibrationMethod::HeadingReset, &[capture]);
-        quality.heading_spread_deg = Some(max_difference_deg(&headings));
+        // Only shared headings should agree; independent ones (a board's DMP) differ by
+        // anything, so their spread says nothing.
         if self.heading_mode == HeadingMode::Shared {
+            quality.heading_spread_deg = Some(max_difference_deg(&headings));
+            warn_heading_spread(&mut quality, "the sensors");
             headings = [circular_mean(&headings); 3];
         }
         quality.heading_change_deg = Some(std::array::from_fn(|i| {
@@ -379,7 +387,7 @@ pub fn solve_tpose_npose(
         HeadingMode::Shared => {
             quality.heading_spread_deg =
                 Some(max_difference_deg(&[ua.heading_rad, fa.heading_rad]));
-            warn_heading_spread(&mut quality);
+            warn_heading_spread(&mut quality, "arm sensors");
             [arm_heading; 3]
         }
         HeadingMode::Independent => [torso.clone()?.0, ua.heading_rad, fa.heading_rad],
@@ -492,13 +500,14 @@ fn warn_arm_axes(quality: &mut CalibrationQuality, arms: &[ArmAxis; 2]) {
     }
 }
 
-fn warn_heading_spread(quality: &mut CalibrationQuality) {
+/// Warn when the headings of `who` (which should share one heading) disagree by much.
+fn warn_heading_spread(quality: &mut CalibrationQuality, who: &str) {
     if let Some(s) = quality
         .heading_spread_deg
         .filter(|s| *s > WARN_HEADING_SPREAD_DEG)
     {
         quality.warn(format!(
-            "arm sensors disagree on heading by {s:.1}° (headings not shared? try independent)"
+            "{who} disagree on heading by {s:.1}° (headings not shared? try independent)"
         ));
     }
 }

@@ -223,6 +223,10 @@ pub fn resolve_source_config(args: &SourceArgs) -> anyhow::Result<Config> {
         apply_subject(&mut cfg, name)?;
     }
     args.overrides().apply(&mut cfg);
+    if args.subject.is_some() {
+        // The run uses the lengths its profile stores, so the next run's are the same.
+        cfg.body.segments_m = subjects::rounded_lengths(cfg.body.segments_m);
+    }
     config::validate(&cfg).map_err(|(key, msg)| anyhow::anyhow!("command line: {key}: {msg}"))?;
     Ok(cfg)
 }

@@ -7,7 +7,9 @@
 //! SIGINT/SIGTERM/SIGHUP, the end of a replay, or an acquisition thread that died. Must not
 //! touch the terminal UI.
 
+use std::cell::RefCell;
 use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError};
@@ -18,9 +20,10 @@ use anyhow::Context;
 use super::args::MonitorArgs;
 use crate::acquisition::LinkState;
 use crate::config::Config;
-use crate::engine::command::{Line, parse_line};
+use crate::engine::command::{Line, parse_line, with_stdin_commands};
 use crate::engine::driver::Driver;
 use crate::engine::{Effects, EngineCommand};
+use crate::recording::writer::RecorderStatus;
 
 /// Period of the report lines.
 pub const REPORT_INTERVAL: Duration = Duration::from_secs(1);
@@ -43,19 +46,56 @@ pub struct HeadlessOptions {
     pub record_dir_existed: bool,
 }
 
-/// A logger printing `armcap: message` to stderr (the headless monitor's log pane).
+/// A logger printing `armcap: message` to stderr (the headless monitor's log pane), key hints
+/// said as stdin commands. What the loop's own thread logs during an engine step is held
+/// back ([`holding_log`]) so that a reply saying the same is printed once.
 struct StderrLog;
+
+thread_local! {
+    /// Lines this thread logged while [`holding_log`] runs.
+    static HELD: RefCell<Option<Vec<String>>> = const { RefCell::new(None) };
+}
 
 impl log::Log for StderrLog {
     fn enabled(&self, m: &log::Metadata) -> bool {
         m.level() <= log::Level::Info
     }
     fn log(&self, r: &log::Record) {
-        if self.enabled(r.metadata()) {
-            eprintln!("armcap: {}", r.args());
+        if !self.enabled(r.metadata()) {
+            return;
+        }
+        let line = r.args().to_string();
+        let unheld = HELD.with(|h| match h.borrow_mut().as_mut() {
+            Some(held) => {
+                held.push(line);
+                None
+            }
+            None => Some(line),
+        });
+        if let Some(line) = unheld {
+            say(&line);
         }
     }
     fn flush(&self) {}
+}
+
+/// One stderr line, its key hints said as stdin commands.
+fn say(line: &str) {
+    eprintln!("armcap: {}", with_stdin_commands(line));
+}
+
+/// Run `f` with what this thread logs held back; returns its result and those lines.
+fn holding_log<T>(f: impl FnOnce() -> T) -> (T, Vec<String>) {
+    HELD.with(|h| *h.borrow_mut() = Some(Vec::new()));
+    let out = f();
+    let held = HELD.with(|h| h.borrow_mut().take()).unwrap_or_default();
+    (out, held)
+}
+
+/// True if the log line `line` says what the reply `reply` says (the engine logs most of its
+/// replies, some behind a topic: `calibration: nothing to undo`).
+fn says_the_reply(line: &str, reply: &str) -> bool {
+    line == reply || line.strip_suffix(reply).is_some_and(|l| l.ends_with(": "))
 }
 
 static STDERR_LOG: StderrLog = StderrLog;
@@ -88,33 +128,27 @@ pub fn run(args: &MonitorArgs, cfg: &Config, opts: &HeadlessOptions) -> anyhow::
     let mut out = stdout.lock();
     let mut h = Headless::new(driver, opts);
     if let Some(dir) = &opts.record_to {
-        let fx = h.driver.command(EngineCommand::RecordStart {
-            dir: Some(dir.clone()),
+        let (fx, held) = holding_log(|| {
+            h.driver.command(EngineCommand::RecordStart {
+                dir: Some(dir.clone()),
+            })
         });
         if let Some(Err(e)) = fx.reply {
             anyhow::bail!("{e}");
         }
+        h.effects(fx, held);
     }
     let looped = h.run(stdin.as_ref(), &mut out, &stop);
     let (clean, closed) = h.driver.shutdown(DRAIN_TIMEOUT);
     h.observe_link();
     let last = h.write_line(&mut out);
-    if let Some((dir, st)) = &closed {
-        if !h.connected_once {
-            h.discard_empty(dir, opts.record_dir_existed);
-        }
-        let line = serde_json::json!({
-            "recorded": dir.display().to_string(),
-            "written": st.written,
-            "dropped": st.dropped,
-            "bytes": st.bytes,
-            "error": st.last_error,
-            "removed": h.discarded.is_some(),
-        });
+    if let Some((dir, _)) = &closed
+        && !h.connected_once
+    {
+        h.discard_empty(dir, opts.record_dir_existed);
+    }
+    if let Some(line) = h.recorded_line(closed) {
         let _ = writeln!(out, "{line}");
-        if let Some(e) = &st.last_error {
-            h.failure = Some(format!("{}: recording incomplete: {e}", dir.display()));
-        }
     }
     looped?;
     last?;
@@ -122,6 +156,14 @@ pub fn run(args: &MonitorArgs, cfg: &Config, opts: &HeadlessOptions) -> anyhow::
         anyhow::bail!("the acquisition thread failed");
     }
     h.verdict()
+}
+
+/// The first of `DIR-2`, `DIR-3`, … that does not exist yet (`None` when `dir` has no name).
+fn next_beside(dir: &Path) -> Option<PathBuf> {
+    let name = dir.file_name()?.to_string_lossy().into_owned();
+    (2..u32::MAX)
+        .map(|n| dir.with_file_name(format!("{name}-{n}")))
+        .find(|d| !d.exists())
 }
 
 fn signal_flag() -> anyhow::Result<Arc<AtomicBool>> {
@@ -164,6 +206,10 @@ struct Headless {
     quit: bool,
     /// Recording to this directory was asked for on the command line.
     recording_asked: bool,
+    /// That directory (`armcap record -o DIR`).
+    record_to: Option<PathBuf>,
+    /// Sessions whose write error was already said.
+    write_error_warned: std::collections::BTreeSet<PathBuf>,
     failure: Option<String>,
     /// Sensors already warned about as absent.
     warned_absent: std::collections::BTreeSet<u8>,
@@ -185,6 +231,8 @@ impl Headless {
             last_state: None,
             quit: false,
             recording_asked: opts.record_to.is_some(),
+            record_to: opts.record_to.clone(),
+            write_error_warned: std::collections::BTreeSet::new(),
             failure: None,
             warned_absent: std::collections::BTreeSet::new(),
             discarded: None,
@@ -204,10 +252,11 @@ impl Headless {
             if let Some(d) = self.deadline {
                 until = until.min(d);
             }
-            let fx = self.driver.pump(until).context("see the messages above")?;
-            self.effects(fx);
+            let (fx, held) = holding_log(|| self.driver.pump(until));
+            self.effects(fx.context("see the messages above")?, held);
             self.observe_link();
             self.warn_absent();
+            self.warn_write_error();
             if let (Some(rx), true) = (stdin, stdin_open) {
                 stdin_open = self.read_commands(rx);
             }
@@ -229,12 +278,13 @@ impl Headless {
             match rx.try_recv() {
                 Ok(line) => match parse_line(&line) {
                     Ok(Line::Command(c)) => {
-                        let fx = self.driver.command(c);
-                        self.effects(fx);
+                        let c = self.in_the_asked_place(c);
+                        let (fx, held) = holding_log(|| self.driver.command(c));
+                        self.effects(fx, held);
                     }
                     Ok(Line::Quit) => self.quit = true,
                     Ok(Line::Nothing) => {}
-                    Err(e) => eprintln!("armcap: {e}"),
+                    Err(e) => say(&e),
                 },
                 Err(TryRecvError::Empty) => return true,
                 Err(TryRecvError::Disconnected) => return false,
@@ -242,23 +292,97 @@ impl Headless {
         }
     }
 
-    fn effects(&mut self, fx: Effects) {
+    /// `record start` without a directory in `armcap record -o DIR` records beside DIR
+    /// (`DIR-2`, `DIR-3`, …), not in `recordings/`: the sessions of one run stay together.
+    fn in_the_asked_place(&self, c: EngineCommand) -> EngineCommand {
+        match (&c, self.record_to.as_deref().and_then(next_beside)) {
+            (EngineCommand::RecordStart { dir: None }, Some(dir)) => {
+                EngineCommand::RecordStart { dir: Some(dir) }
+            }
+            _ => c,
+        }
+    }
+
+    /// Print what an engine step logged (`held`) and its reply, a reply the log already said
+    /// once; act on the other effects.
+    fn effects(&mut self, fx: Effects, held: Vec<String>) {
         if let Some(cals) = &fx.mag_calibrations {
             super::source::save_mag_calibrations(cals);
         }
         if let Some(p) = &fx.profile {
             super::source::save_subject_profile(p);
         }
+        let reply = match &fx.reply {
+            Some(Ok(msg)) => Some(msg.clone()),
+            Some(Err(e)) => Some(e.to_string()),
+            None => None,
+        };
+        for line in held {
+            if !reply.as_deref().is_some_and(|r| says_the_reply(&line, r)) {
+                say(&line);
+            }
+        }
         match fx.reply {
-            Some(Ok(msg)) => eprintln!("armcap: {msg}"),
+            Some(Ok(msg)) => say(&msg),
             Some(Err(e)) => {
-                eprintln!("armcap: error: {e}");
+                say(&format!("error: {e}"));
                 if matches!(e, crate::engine::EngineError::RecordingIncomplete { .. }) {
                     self.failure = Some(e.to_string());
                 }
             }
             None => {}
         }
+    }
+
+    /// Say at once, and once per session, that a recording's writes fail (a full disk, its
+    /// directory removed): what cannot be written is counted as dropped and the monitor goes on.
+    fn warn_write_error(&mut self) {
+        let Some((dir, st)) = self.driver.engine().recording() else {
+            return;
+        };
+        let Some(e) = st.last_error else {
+            return;
+        };
+        if self.write_error_warned.insert(dir.to_path_buf()) {
+            say(&format!(
+                "error: recording {}: {e}: what cannot be written from now on is counted as \
+                 dropped; acquisition goes on (`record stop` or `quit` to end)",
+                dir.display()
+            ));
+        }
+    }
+
+    /// The last stdout line of a run that recorded: the newest session (`closed`, still open
+    /// at the end, or the last one stopped) with its counts, and every session of the run.
+    fn recorded_line(&mut self, closed: Option<(PathBuf, RecorderStatus)>) -> Option<String> {
+        let mut all = self.driver.engine().closed_recordings().to_vec();
+        all.extend(closed);
+        let (dir, st) = all.last()?;
+        if let Some(e) = &st.last_error {
+            self.failure = Some(format!("{}: recording incomplete: {e}", dir.display()));
+        }
+        let sessions: Vec<_> = all
+            .iter()
+            .map(|(d, s)| {
+                serde_json::json!({
+                    "dir": d.display().to_string(),
+                    "written": s.written,
+                    "dropped": s.dropped,
+                    "bytes": s.bytes,
+                    "error": s.last_error,
+                })
+            })
+            .collect();
+        let line = serde_json::json!({
+            "recorded": dir.display().to_string(),
+            "written": st.written,
+            "dropped": st.dropped,
+            "bytes": st.bytes,
+            "error": st.last_error,
+            "removed": self.discarded.is_some(),
+            "sessions": sessions,
+        });
+        Some(line.to_string())
     }
 
     /// Note link changes (for stderr and the exit verdict).
@@ -271,15 +395,10 @@ impl Headless {
             return;
         }
         self.last_state = Some(name);
+        // The engine's event log has said it (`link: …`) already.
         match &link.state {
-            LinkState::Connected { path } => {
-                self.connected_once = true;
-                eprintln!("armcap: connected to {path}");
-            }
-            LinkState::Disconnected { reason } => {
-                self.last_disconnect = Some(reason.clone());
-                eprintln!("armcap: disconnected: {reason}");
-            }
+            LinkState::Connected { .. } => self.connected_once = true,
+            LinkState::Disconnected { reason } => self.last_disconnect = Some(reason.clone()),
             _ => {}
         }
     }
@@ -329,10 +448,14 @@ impl Headless {
         if let Some(f) = &self.failure {
             anyhow::bail!("{f}");
         }
-        if !self.connected_once {
+        // A replay is connected to its recording from the start (an empty one is refused
+        // before it begins), even when its link is already stopped at the first look.
+        let replay = matches!(self.driver, Driver::Replay(_));
+        if !self.connected_once && !replay {
             let reason = self
                 .last_disconnect
                 .clone()
+                .or_else(|| self.driver.engine().last_disconnect_reason().map(str::to_string))
                 .unwrap_or_else(|| "no connection was made".into());
             let what = if self.recording_asked {
                 "nothing was recorded: "

@@ -137,14 +137,22 @@ fn start_replay(
         Session::open(dir).with_context(|| format!("cannot open session {}", dir.display()))?;
     let (timeline, notes) = crate::engine::offline::recorded_timeline(&session, cfg)
         .with_context(|| format!("reading the calibrations of {}", dir.display()))?;
+    let calibrated = timeline.is_some();
+    let replayer = Replayer::open(&session, timeline)
+        .with_context(|| format!("cannot replay {}", dir.display()))?;
+    if replayer.is_empty() {
+        anyhow::bail!(
+            "{}: {}: nothing to replay",
+            dir.display(),
+            crate::engine::feed::SessionFeed::EMPTY
+        );
+    }
     for n in notes {
         log::warn!("replay: {n}");
     }
-    if timeline.is_none() {
+    if !calibrated {
         log::info!("replay: the session recorded no calibration (press c to calibrate)");
     }
-    let replayer = Replayer::open(&session, timeline)
-        .with_context(|| format!("cannot replay {}", dir.display()))?;
     let mut drive = ReplayDrive::new(engine, replayer);
     if let Some(s) = speed {
         let wall = drive.wall_s();

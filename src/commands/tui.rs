@@ -67,15 +67,30 @@ pub fn run(args: &MonitorArgs, cfg: &Config) -> anyhow::Result<()> {
         .context("cannot start the terminal UI (no terminal? use `armcap monitor --headless`)")?;
     let looped = monitor.run(&mut terminal, &signals);
     term::restore();
+    // The cursor is shown here: on a hung-up terminal, the terminal's drop would try again
+    // and print "Failed to show the cursor" to stderr.
+    if terminal.show_cursor().is_err() {
+        std::mem::forget(terminal);
+    }
     let (clean, _) = monitor.driver.shutdown(DRAIN_AT_EXIT);
     if !clean {
         log::error!("the acquisition thread failed");
     }
-    looped?;
-    match signals.received() {
-        Some(sig) => anyhow::bail!("stopped by {}", term::signal_name(sig)),
-        None => Ok(()),
+    // A hang-up makes drawing fail too: the signal is what happened, said once.
+    if let Some(sig) = signals.received() {
+        anyhow::bail!("stopped by {}", term::signal_name(sig));
     }
+    looped.map_err(|e| match terminal_gone(&e) {
+        true => anyhow::anyhow!("the terminal went away"),
+        false => e,
+    })
+}
+
+/// True if `e` is the terminal having gone (a hang-up: its reads and writes fail with EIO).
+fn terminal_gone(e: &anyhow::Error) -> bool {
+    e.chain()
+        .filter_map(|c| c.downcast_ref::<std::io::Error>())
+        .any(|io| io.raw_os_error() == Some(libc::EIO))
 }
 
 /// Everything the UI thread owns.

@@ -50,7 +50,9 @@ pub struct SubjectProfile {
     pub name: String,
     /// The instrumented arm.
     pub side: Side,
-    /// Segment lengths L1..L4, metres (sternum→neck, neck→shoulder, upper arm, forearm).
+    /// Segment lengths L1..L4, metres (sternum→neck, neck→shoulder, upper arm, forearm),
+    /// stored to 0.1 mm ([`rounded_lengths`]).
+    #[serde(serialize_with = "stored_lengths")]
     pub segments_m: [f64; 4],
     /// Which sensor id is on which segment (empty: the configuration's map).
     #[serde(default, rename = "sensor")]
@@ -60,13 +62,29 @@ pub struct SubjectProfile {
     pub calibration: Option<SavedCalibration>,
 }
 
+/// Steps per metre segment lengths are stored to (0.1 mm: lengths from `--height` are
+/// products like 0.16463999999999995, which a file should say as 0.1646).
+pub const LENGTH_STEPS_PER_M: f64 = 1e4;
+
+/// `lengths` rounded to 1 / [`LENGTH_STEPS_PER_M`]: what a profile stores. Dividing the whole
+/// number of steps gives the double nearest the short decimal, so it prints as that decimal
+/// and rounds to itself again (a saved profile reads back and saves unchanged).
+pub fn rounded_lengths(lengths: [f64; 4]) -> [f64; 4] {
+    lengths.map(|l| (l * LENGTH_STEPS_PER_M).round() / LENGTH_STEPS_PER_M)
+}
+
+fn stored_lengths<S: serde::Serializer>(l: &[f64; 4], s: S) -> Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&rounded_lengths(*l), s)
+}
+
 impl SubjectProfile {
-    /// A new profile named `name` for a body and sensor map.
+    /// A new profile named `name` for a body and sensor map (lengths as stored:
+    /// [`rounded_lengths`]).
     pub fn new(name: &str, side: Side, segments_m: [f64; 4], map: &[(u8, Segment)]) -> Self {
         SubjectProfile {
             name: name.to_string(),
             side,
-            segments_m,
+            segments_m: rounded_lengths(segments_m),
             sensors: map
                 .iter()
                 .map(|&(id, segment)| AssignedSensor { id, segment })

@@ -52,6 +52,30 @@ pub const HELP: &str = "calibrate | tpose | heading-reset | undo | cancel | mag 
 record start [DIR] | record stop | marker [LABEL] | identify [on|off] | \
 assign [start|confirm|cancel] | subject save | quit";
 
+/// Key hints in the engine's sentences (the TUI's words) and the same advice as stdin commands,
+/// for the front-ends that read commands instead of keys (the headless monitor and `record`).
+pub const KEY_HINTS: [(&str, &str); 9] = [
+    (
+        "(Enter keeps it, Esc discards it)",
+        "(`assign confirm` keeps it, `assign cancel` discards it)",
+    ),
+    ("(Esc)", "(`cancel`)"),
+    ("(r)", "(`record start`)"),
+    ("(c)", "(`calibrate`)"),
+    ("(press c)", "(send `calibrate`)"),
+    ("(press c to calibrate)", "(send `calibrate`)"),
+    ("press h for a heading reset", "send `heading-reset` for a heading reset"),
+    ("calibrate with c (", "calibrate with `calibrate` ("),
+    ("guided assignment `a`", "guided assignment: `assign`"),
+];
+
+/// `text` with its key hints ([`KEY_HINTS`]) said as stdin commands.
+pub fn with_stdin_commands(text: &str) -> String {
+    KEY_HINTS
+        .iter()
+        .fold(text.to_string(), |t, (key, command)| t.replace(key, command))
+}
+
 /// Parse one stdin line (surrounding blanks ignored; `#` starts a comment line).
 pub fn parse_line(line: &str) -> Result<Line, String> {
     let line = line.trim();
@@ -132,6 +156,22 @@ fn parse_record(rest: &str) -> Result<Line, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_key_hint_becomes_a_command_that_parses() {
+        for (key, command) in KEY_HINTS {
+            let said = with_stdin_commands(&format!("x {key} y"));
+            assert_eq!(said, format!("x {command} y"));
+            let named: Vec<&str> = command.split('`').skip(1).step_by(2).collect();
+            assert!(!named.is_empty(), "{command}");
+            for c in named {
+                assert!(
+                    matches!(parse_line(c), Ok(Line::Command(_))),
+                    "{key} → `{c}` is not a command"
+                );
+            }
+        }
+    }
 
     fn cmd(l: &str) -> EngineCommand {
         match parse_line(l) {

@@ -11,7 +11,13 @@ use std::time::{Duration, Instant};
 use super::live::{AcquisitionGone, LiveSession};
 use super::replay::Replayer;
 use super::{Effects, Engine, EngineCommand};
+use crate::pipeline::CalibrationRequest;
 use crate::recording::writer::RecorderStatus;
+
+/// Why the magnetometer calibration is refused in a replay: it turns the sensors live and
+/// saves what it finds for the sensors on the desk, and a recording ends before it can finish.
+const MAG_IN_REPLAY: &str = "the magnetometer calibration needs the live sensors (turn each \
+     one in all directions while it runs): start it on a live source, not in a replay";
 
 /// A replay and the wall clock its playhead runs on.
 pub struct ReplayDrive {
@@ -82,6 +88,9 @@ impl Driver {
     pub fn command(&mut self, cmd: EngineCommand) -> Effects {
         match self {
             Driver::Live(l) => l.command(cmd),
+            Driver::Replay(_) if cmd == EngineCommand::Calibrate(CalibrationRequest::Magnetometer) => {
+                Effects::reply(Err(MAG_IN_REPLAY.into()))
+            }
             Driver::Replay(r) => {
                 let now = r.replayer.clock().position(r.wall_s());
                 r.engine.on_command(cmd, now)

@@ -93,6 +93,8 @@ pub struct AbsentSensor {
     pub for_s: f64,
     /// Whether the device's HELLO lists it (`None`: no HELLO).
     pub listed: Option<bool>,
+    /// The stream is a stock sketch's (teapot, text) carrying one sensor.
+    pub stock_stream: Option<crate::protocol::Protocol>,
 }
 
 impl std::fmt::Display for AbsentSensor {
@@ -104,9 +106,15 @@ impl std::fmt::Display for AbsentSensor {
             self.id,
             self.for_s
         )?;
-        match self.listed {
-            Some(false) => f.write_str(": the device's HELLO does not list it"),
-            _ => f.write_str(": check its wiring and the [[sensor]] id map"),
+        match (self.stock_stream, self.listed) {
+            // As the TUI's sensors pane says it.
+            (Some(p), _) => write!(
+                f,
+                ": one sensor on this {p} stream: the others need the armcap firmware \
+                 (README, \"A real board\")"
+            ),
+            (None, Some(false)) => f.write_str(": the device's HELLO does not list it"),
+            (None, _) => f.write_str(": check its wiring and the [[sensor]] id map"),
         }
     }
 }

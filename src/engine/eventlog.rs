@@ -23,6 +23,41 @@ pub struct EventLog {
     chatter: u32,
     status_errors: BTreeMap<u8, u8>,
     last_hello: Option<crate::protocol::DeviceInfo>,
+    /// A disconnect not logged yet: whether it is retried shows in the next event (the
+    /// acquisition thread follows a permanent failure with `Stopped` at once).
+    pending_disconnect: Option<String>,
+    /// The reason of the last disconnect, for a verdict at the end ("never connected: …").
+    last_disconnect: Option<String>,
+    /// Decoder problems are not logged as they come: a replay says them once, at its end.
+    problems_at_end: bool,
+}
+
+impl super::Engine {
+    /// Why the source last disconnected or could not be opened, if it ever did.
+    pub fn last_disconnect_reason(&self) -> Option<&str> {
+        self.events_log.last_disconnect.as_deref()
+    }
+
+    /// Log no decoder problem as it comes (a replay: the recording's damage, said once by
+    /// [`super::replay::Replayer`] when it ends, as `export` says it).
+    pub fn log_decoder_problems_at_end(&mut self) {
+        self.events_log.problems_at_end = true;
+    }
+}
+
+/// One line for the decoder problems of a whole stream (`None` for a clean one).
+pub fn problems_summary(s: &crate::protocol::LinkStats) -> Option<String> {
+    let parts: Vec<String> = [
+        (s.crc_errors, "CRC error(s)"),
+        (s.framing_errors, "framing error(s)"),
+        (s.parse_errors, "parse error(s)"),
+        (s.lost_frames, "lost frame(s)"),
+    ]
+    .iter()
+    .filter(|(n, _)| *n > 0)
+    .map(|(n, what)| format!("{n} {what}"))
+    .collect();
+    (!parts.is_empty()).then(|| parts.join(", "))
 }
 
 fn problem_kind(p: &Problem) -> &'static str {
@@ -37,10 +72,18 @@ impl EventLog {
     /// Log what `ev` means for the operator.
     pub fn on_event(&mut self, ev: &Event, now_s: f64) {
         self.flush_if_due(now_s);
+        if let Some(reason) = self.pending_disconnect.take() {
+            if matches!(ev, Event::Link(LinkState::Stopped)) {
+                log::warn!("link: {reason}; stopped, not retried");
+                return;
+            }
+            log::warn!("link: {reason} (retrying)");
+        }
         match ev {
             Event::Link(LinkState::Connected { path }) => log::info!("link: connected to {path}"),
             Event::Link(LinkState::Disconnected { reason }) => {
-                log::warn!("link: {reason} (retrying)")
+                self.pending_disconnect = Some(reason.clone());
+                self.last_disconnect = Some(reason.clone());
             }
             Event::Link(LinkState::Stopped) => log::info!("link: stopped"),
             Event::Link(LinkState::Connecting) => log::info!("link: connecting"),
@@ -90,6 +133,7 @@ impl EventLog {
                     log::info!("device says: {}", text.trim());
                 }
             }
+            Message::Problem(_) if self.problems_at_end => {}
             Message::Problem(p) => {
                 let kind = problem_kind(p);
                 if !self.seen_kinds.insert(kind, true).unwrap_or(false) {

@@ -56,7 +56,11 @@ impl SessionFeed {
         let raw_path = session.dir.join(crate::recording::session::RAW_FILE);
         let (chunks, mut notes) = if raw_path.exists() {
             let (chunks, report) = session.read_raw_with_report()?;
-            (chunks, raw_notes(&report))
+            let mut notes = raw_notes(&report);
+            if !chunks.iter().any(|c| !c.bytes.is_empty()) {
+                notes.push("raw.bin holds no bytes: the samples are read from samples.csv".into());
+            }
+            (chunks, notes)
         } else {
             (
                 Vec::new(),
@@ -132,6 +136,16 @@ impl SessionFeed {
             }
         }
     }
+
+    /// True when the session holds nothing to feed: no bytes in `raw.bin` and no usable row in
+    /// `samples.csv` (a recording that ended before anything arrived).
+    pub fn is_empty(&self) -> bool {
+        matches!(&self.source, Source::Rows(r) if r.is_empty())
+    }
+
+    /// What an empty session is, for the operator ([`Self::is_empty`]).
+    pub const EMPTY: &'static str =
+        "an empty recording: raw.bin holds no bytes and samples.csv no sample";
 
     /// Every event, in order (an offline run takes them all).
     pub fn all(mut self) -> Vec<Fed> {

@@ -288,6 +288,9 @@ pub fn run_session(
     opts: &OfflineOptions,
 ) -> Result<OfflineRun, RecordingError> {
     let (feed, notes) = SessionFeed::open(session)?;
+    if feed.is_empty() {
+        return Err(RecordingError::Unsupported(SessionFeed::EMPTY.into()));
+    }
     let input = OfflineInput {
         fed: feed.all(),
         events: session.events()?,

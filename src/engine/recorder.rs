@@ -48,26 +48,30 @@ pub(super) struct ActiveRecording {
 /// begins while the first is still being closed, and the captures' start and stop events are
 /// matched to them in order.
 #[derive(Default)]
-pub(super) struct Recordings(Vec<ActiveRecording>);
+pub(super) struct Recordings {
+    open: Vec<ActiveRecording>,
+    /// Recordings closed so far, oldest first, with their final writer status.
+    closed: Vec<(PathBuf, RecorderStatus)>,
+}
 
 impl Recordings {
     /// The recording operator commands and events go to (not stopping).
     pub(super) fn active(&self) -> Option<&ActiveRecording> {
-        self.0.last().filter(|r| !r.stopping)
+        self.open.last().filter(|r| !r.stopping)
     }
 
     fn active_mut(&mut self) -> Option<&mut ActiveRecording> {
-        self.0.last_mut().filter(|r| !r.stopping)
+        self.open.last_mut().filter(|r| !r.stopping)
     }
 
     /// The newest recording, active or still closing (what the screen shows).
     pub(super) fn newest(&self) -> Option<&ActiveRecording> {
-        self.0.last()
+        self.open.last()
     }
 
     /// The oldest recording whose capture has not begun yet.
     fn first_unstarted_mut(&mut self) -> Option<&mut ActiveRecording> {
-        self.0.iter_mut().find(|r| !r.started)
+        self.open.iter_mut().find(|r| !r.started)
     }
 }
 
@@ -182,7 +186,7 @@ impl Engine {
                 let tx = recorder.sender();
                 let sink = CaptureSink(Arc::new(tx.clone()));
                 log::info!("recording to {}", dir.display());
-                self.recordings.0.push(ActiveRecording {
+                self.recordings.open.push(ActiveRecording {
                     recorder,
                     tx,
                     dir: dir.clone(),
@@ -263,11 +267,12 @@ impl Engine {
 
     /// The oldest capture ended: flush and close its session.
     pub(super) fn finish_recording(&mut self) -> Option<Result<String, super::EngineError>> {
-        if self.recordings.0.is_empty() {
+        if self.recordings.open.is_empty() {
             return None;
         }
-        let r = self.recordings.0.remove(0);
+        let r = self.recordings.open.remove(0);
         let st = r.recorder.stop();
+        self.recordings.closed.push((r.dir.clone(), st.clone()));
         let line = format!(
             "recording stopped: {} ({} records, {} dropped, {:.1} MB)",
             r.dir.display(),
@@ -289,8 +294,8 @@ impl Engine {
     /// still open are closed. Returns the newest one's final status (older ones, still closing,
     /// say theirs in the log).
     pub fn close(&mut self) -> Option<(PathBuf, RecorderStatus)> {
-        let newest = self.recordings.0.pop()?;
-        for r in std::mem::take(&mut self.recordings.0) {
+        let newest = self.recordings.open.pop()?;
+        for r in std::mem::take(&mut self.recordings.open) {
             let st = r.recorder.stop();
             log::info!(
                 "recording stopped: {} ({} records, {} dropped)",
@@ -298,9 +303,16 @@ impl Engine {
                 st.written,
                 st.dropped
             );
+            self.recordings.closed.push((r.dir, st));
         }
         let dir = newest.dir.clone();
         Some((dir, newest.recorder.stop()))
+    }
+
+    /// Every recording closed so far (not the one [`Engine::close`] returns), oldest first,
+    /// with its final writer status: what a summary of the run names.
+    pub fn closed_recordings(&self) -> &[(PathBuf, RecorderStatus)] {
+        &self.recordings.closed
     }
 }
 

@@ -20,6 +20,9 @@ use crate::recording::session::Session;
 
 /// Slowest and fastest replay speed factors.
 pub const SPEED_RANGE: (f64, f64) = (0.125, 64.0);
+/// Session seconds after a marker during which "previous marker" skips it for the one before
+/// (the playhead has hardly moved on since it jumped there).
+pub const MARKER_BACK_GRACE_S: f64 = 1.5;
 
 /// The playhead: session time as a function of wall time, clamped to the recording.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -116,6 +119,8 @@ pub struct Replayer {
     timeline: Option<Timeline>,
     label: String,
     ended: bool,
+    /// The recording's decoder problems have been said (once, at the first end).
+    problems_said: bool,
     /// What reading the session met (corrupt stretches, a cut tail, samples.csv read instead).
     notes: Vec<String>,
 }
@@ -139,8 +144,14 @@ impl Replayer {
             timeline,
             label: format!("replay {}", session.dir.display()),
             ended: false,
+            problems_said: false,
             notes,
         })
+    }
+
+    /// True when the session holds no sample to replay ([`SessionFeed::is_empty`]).
+    pub fn is_empty(&self) -> bool {
+        self.feed.is_empty()
     }
 
     /// What reading the session met, for the operator (empty for a clean session).
@@ -162,6 +173,7 @@ impl Replayer {
     /// and the recorded calibrations.
     pub fn begin(&mut self, engine: &mut Engine, wall_s: f64) {
         self.clock = ReplayClock::new(self.clock.span(), wall_s);
+        engine.log_decoder_problems_at_end();
         self.seed(engine);
         if let Some(rate_hz) = self.output_rate_hz {
             engine.set_sampling_if_unknown(super::Sampling::Grid { rate_hz });
@@ -187,6 +199,11 @@ impl Replayer {
             self.ended = true;
             engine.finish();
             engine.on_acquisition_event(&Event::Link(LinkState::Stopped), pos);
+            if !std::mem::replace(&mut self.problems_said, true)
+                && let Some(p) = super::eventlog::problems_summary(&self.feed.stats())
+            {
+                log::warn!("replay: the recorded stream held {p} (counted in the link's figures)");
+            }
         }
         pos
     }
@@ -256,13 +273,24 @@ impl Replayer {
         self.seek(engine, t, wall_s);
     }
 
-    /// The next (or previous) marker more than half a second away from the playhead.
+    /// The next marker more than half a second ahead of the playhead, or the previous one: the
+    /// start of the marker being played, or within [`MARKER_BACK_GRACE_S`] after it the one
+    /// before it (a player's "previous track"), so `b` pressed again while playing does not
+    /// land on the same marker.
     pub fn marker_from(&self, wall_s: f64, next: bool) -> Option<f64> {
         let pos = self.clock.position(wall_s);
         if next {
             self.markers.iter().copied().find(|t| *t > pos + 0.5)
         } else {
-            self.markers.iter().rev().copied().find(|t| *t < pos - 0.5)
+            // The marker being played (the playhead is at it or past it), unless it began
+            // within the grace: then the one before it.
+            let mut passed = self.markers.iter().rev().copied().filter(|t| *t <= pos + 1e-6);
+            let current = passed.next()?;
+            if pos - current < MARKER_BACK_GRACE_S {
+                passed.next()
+            } else {
+                Some(current)
+            }
         }
     }
 

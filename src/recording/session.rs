@@ -81,6 +81,36 @@ fn create_new(dir: &Path, name: &str) -> Result<BufWriter<File>, RecordingError>
         .map_err(|e| RecordingError::io(path, e))
 }
 
+/// A session is a directory: `dir`, or a directory it would be made in, being a file is said in
+/// those words (the OS says "File exists" or "Not a directory").
+fn refuse_file_in_the_way(dir: &Path) -> Result<(), RecordingError> {
+    let Some(file) = dir
+        .ancestors()
+        .find(|p| !p.as_os_str().is_empty() && p.exists() && !p.is_dir())
+    else {
+        return Ok(());
+    };
+    let what = if file.is_file() {
+        "a file"
+    } else {
+        "not a directory"
+    };
+    let why = if file == dir {
+        format!(
+            "{} is {what}: a session is a directory of its own (name a new or an empty \
+             directory)",
+            dir.display()
+        )
+    } else {
+        format!(
+            "{}: {} is {what}, so no session directory can be made in it",
+            dir.display(),
+            file.display()
+        )
+    };
+    Err(RecordingError::Unsupported(why))
+}
+
 /// Synchronous appender for one session directory; [`super::writer`] drives it from a thread.
 #[derive(Debug)]
 pub struct SessionWriter {
@@ -98,6 +128,7 @@ impl SessionWriter {
     /// Fails at once on an unwritable directory, and refuses a directory that already holds a
     /// session.
     pub fn create(dir: &Path, meta: &SessionMeta) -> Result<SessionWriter, RecordingError> {
+        refuse_file_in_the_way(dir)?;
         std::fs::create_dir_all(dir).map_err(|e| RecordingError::io(dir, e))?;
         if dir.join(META_FILE).exists() {
             return Err(RecordingError::AlreadyExists { path: dir.into() });

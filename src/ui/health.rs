@@ -150,11 +150,10 @@ fn row<'a>(s: &SensorView, app: &App, theme: &Theme, cols: Columns) -> Row<'a> {
         cells.push(filter_cell_for(s, app, theme));
     }
     if cols.wide && s.segment != UNMAPPED {
-        let q = s.quat_wxyz;
-        cells.push(Cell::from(format!(
-            "{:+.3} {:+.3} {:+.3} {:+.3}",
-            q[0], q[1], q[2], q[3]
-        )));
+        // No quaternion yet (an absent sensor) is a dash, not a zero rotation.
+        cells.push(Cell::from(s.quat_wxyz.map_or("—".into(), |q| {
+            format!("{:+.3} {:+.3} {:+.3} {:+.3}", q[0], q[1], q[2], q[3])
+        })));
         cells.push(Cell::from(s.calibrated_ago_s.map_or("—".into(), age)));
         cells.push(Cell::from(s.slot.clone().unwrap_or_else(|| "—".into())));
     }

@@ -30,13 +30,18 @@ fn hint_width(k: &KeyHelp) -> usize {
 
 /// The keys the footer shows in `cols` columns: the lowest ranks that fit (stopping at the first
 /// that does not, so a less important key never displaces a more important one), in table order.
-pub fn footer_keys(replay: bool, cols: usize) -> Vec<&'static KeyHelp> {
+/// While `recording`, keys rank as they do then (the marker key moves up).
+pub fn footer_keys(replay: bool, recording: bool, cols: usize) -> Vec<&'static KeyHelp> {
     let mut order: Vec<(usize, &KeyHelp)> = HELP
         .iter()
         .enumerate()
         .filter(|(_, k)| k.context.applies(replay))
         .collect();
-    order.sort_by_key(|(i, k)| (k.rank, *i));
+    let rank = |k: &KeyHelp| match k.rank_recording {
+        Some(r) if recording => r,
+        _ => k.rank,
+    };
+    order.sort_by_key(|(i, k)| (rank(k), *i));
     let mut used = 0;
     let mut kept = Vec::new();
     for (i, k) in order {
@@ -68,7 +73,7 @@ pub fn render_footer(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         ),
         None => {
             let mut spans = Vec::new();
-            for k in footer_keys(app.replay, usize::from(area.width)) {
+            for k in footer_keys(app.replay, app.recording.is_some(), usize::from(area.width)) {
                 spans.push(Span::styled(format!(" {}", k.glyph), theme.accent()));
                 spans.push(Span::raw(format!(" {}", k.short)));
             }
@@ -213,7 +218,7 @@ mod tests {
         for replay in [false, true] {
             let mut last = 0;
             for cols in [10, 20, 40, 80, 120, 200, 400] {
-                let keys = footer_keys(replay, cols);
+                let keys = footer_keys(replay, false, cols);
                 let width: usize = keys.iter().map(|k| hint_width(k)).sum();
                 assert!(width <= cols, "{cols}: {width}");
                 assert!(keys.len() >= last, "{cols}: fewer keys on a wider line");
@@ -225,12 +230,21 @@ mod tests {
             }
             let all = HELP.iter().filter(|k| k.context.applies(replay)).count();
             assert_eq!(
-                footer_keys(replay, 400).len(),
+                footer_keys(replay, false, 400).len(),
                 all,
                 "a wide footer shows all"
             );
         }
-        let replay_80 = footer_keys(true, 80);
+        // While recording, the marker key stays at 80 columns (before: dropped for lack of room).
+        assert!(!footer_keys(false, false, 80).iter().any(|k| k.keys == "m"));
+        let recording_80 = footer_keys(false, true, 80);
+        for k in ["m", "r", "?", "q"] {
+            assert!(
+                recording_80.iter().any(|s| s.glyph == k),
+                "{k}: {recording_80:?}"
+            );
+        }
+        let replay_80 = footer_keys(true, false, 80);
         for k in HELP.iter().filter(|k| k.context == KeyContext::Replay) {
             assert!(
                 replay_80.iter().any(|s| s.keys == k.keys),

@@ -431,3 +431,55 @@ fn headless_stdin_drives_identify_and_the_assignment() {
     let v: Value = serde_json::from_str(&last).expect("JSON");
     assert_eq!(v["sensors"]["torso"]["id"], 2, "{last}");
 }
+
+#[test]
+fn a_profile_stores_lengths_to_a_tenth_of_a_millimetre_and_reads_them_back_unchanged() {
+    let data = tempfile::tempdir().expect("tempdir");
+    let d = data.path();
+    let path = d.join("armcap/subjects/bo.toml");
+    let monitor = |extra: &[&str]| {
+        let args = [
+            &["monitor", "--headless", "--port", "sim", "--duration", "0.3"][..],
+            &["--config", CONFIG, "--subject", "bo"],
+            extra,
+        ]
+        .concat();
+        let o = run(d, &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(&path).expect("profile")
+    };
+    // 1.68 m: the proportions give products like 0.098 × 1.68 = 0.16463999999999995.
+    let first = monitor(&["--height", "1.68"]);
+    let line = first
+        .lines()
+        .find(|l| l.starts_with("segments_m"))
+        .expect("segments_m");
+    assert_eq!(line, "segments_m = [0.1646, 0.2176, 0.3125, 0.2453]");
+    // The next run reads them and stores them again byte for byte; a recording uses them.
+    assert_eq!(monitor(&[]), first);
+    let session = d.join("s");
+    let o = run(
+        d,
+        &[
+            "record",
+            "-o",
+            session.to_str().expect("utf-8"),
+            "--port",
+            "sim",
+            "--duration",
+            "0.3",
+            "--config",
+            CONFIG,
+            "--subject",
+            "bo",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let meta: Value =
+        serde_json::from_str(&std::fs::read_to_string(session.join("meta.json")).expect("meta"))
+            .expect("JSON");
+    assert_eq!(
+        meta["segment_lengths_m"],
+        serde_json::json!([0.1646, 0.2176, 0.3125, 0.2453])
+    );
+}

@@ -274,6 +274,13 @@ fn a_character_device_that_is_not_a_terminal_is_not_retried() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("not a serial device"), "{err}");
     assert!(!err.contains("typewriter"), "{err}");
+    // Said as it is (before: `… (retrying)`, then `never connected: no connection was made`).
+    assert!(err.contains("stopped, not retried"), "{err}");
+    assert!(!err.contains("retrying"), "{err}");
+    assert!(
+        err.contains("never connected: /dev/null: not a serial device"),
+        "{err}"
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     let last = stdout.lines().last().unwrap_or("");
     // Retrying would leave the link `disconnected`; a permanent error stops it.

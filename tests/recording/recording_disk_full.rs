@@ -1,7 +1,7 @@
 //! A disk that fills up during `armcap record` (simulated with a file-size limit): the error is
-//! reported at once in the report lines' `recording` object, the loss is counted in the final
-//! `recorded` line, acquisition keeps running, the command ends with a failure naming the
-//! session, and what was written still reads back.
+//! reported at once in the report lines' `recording` object and once on stderr, the loss is
+//! counted in the final `recorded` line, acquisition keeps running, the command ends with a
+//! failure naming the session, and what was written still reads back.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
@@ -50,6 +50,13 @@ fn a_full_disk_is_reported_counted_and_survived() {
         .spawn()
         .expect("run armcap record");
     let stdout = child.stdout.take().expect("stdout");
+    let stderr = child.stderr.take().expect("stderr");
+    let (etx, errs) = channel();
+    let err_reader = std::thread::spawn(move || {
+        for l in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = etx.send(l);
+        }
+    });
     let (tx, lines) = channel();
     std::thread::spawn(move || {
         for l in BufReader::new(stdout).lines().map_while(Result::ok) {
@@ -64,6 +71,17 @@ fn a_full_disk_is_reported_counted_and_survived() {
     let mut seen = Vec::new();
     wait_line(&lines, &mut seen, |l| !l["recording"]["error"].is_null());
     wait_line(&lines, &mut seen, |l| l["link"]["state"] == "connected");
+    // Stderr says it while it records, not only at the end (before: nothing until the end).
+    let mut said = Vec::new();
+    let deadline = Instant::now() + WAIT;
+    while !said.iter().any(|l: &String| l.contains("counted as dropped")) {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let l = errs
+            .recv_timeout(left)
+            .unwrap_or_else(|e| panic!("no write error on stderr ({e}): {said:?}"));
+        said.push(l);
+    }
+    assert!(child.try_wait().expect("wait").is_none(), "said while running");
     let pid = child.id().to_string();
     let sent = Command::new("kill")
         .args(["-TERM", &pid])
@@ -72,7 +90,11 @@ fn a_full_disk_is_reported_counted_and_survived() {
     assert!(sent.success());
     let out = child.wait_with_output().expect("wait");
     seen.extend(lines.iter()); // the final line, until end of file
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    err_reader.join().expect("stderr reader");
+    said.extend(errs.try_iter());
+    let stderr = said.join("\n");
+    let warned = said.iter().filter(|l| l.contains("counted as dropped")).count();
+    assert_eq!(warned, 1, "said once: {stderr}");
     assert!(!out.status.success(), "must fail: {seen:?}");
     assert!(stderr.contains("recording incomplete"), "{stderr}");
     assert!(

@@ -154,6 +154,53 @@ fn after_the_end_a_seek_and_a_marker_play_again() {
     );
 }
 
+/// Pump from `wall` in steps of `step_s` until the playhead is at `t_s` or later; returns the
+/// wall time reached (the moment an operator presses a key).
+fn play_to(r: &mut Replayer, e: &mut Engine, mut wall: f64, step_s: f64, t_s: f64) -> f64 {
+    while r.clock().position(wall) < t_s {
+        wall += step_s;
+        let pos = r.pump(e, wall);
+        e.on_frame(pos);
+    }
+    wall
+}
+
+#[test]
+fn previous_marker_while_playing_just_after_one_goes_to_the_one_before() {
+    use armcap::engine::replay::MARKER_BACK_GRACE_S;
+    let (_tmp, s) = recorded();
+    let (mut r, mut e) = replay(&s);
+    let [m1, m2, m3] = MARKERS.map(|m| {
+        let near = r.markers().iter().copied().find(|t| (t - m).abs() < 0.02);
+        near.expect("the recorded marker")
+    });
+    // `n` twice from the start lands on the second marker; play on 1 s, as the replay does
+    // while the operator reaches for `b`: the previous marker is the first, not the second
+    // again (before: the second, for ever, when `b` came more than 0.5 s after it).
+    let mut wall = 0.0;
+    for _ in 0..2 {
+        let t = r.marker_from(wall, true).expect("a marker ahead");
+        r.seek(&mut e, t, wall);
+    }
+    assert!((r.clock().position(wall) - m2).abs() < 1e-9);
+    wall = play_to(&mut r, &mut e, wall, 0.05, m2 + 1.0);
+    assert_eq!(r.marker_from(wall, false), Some(m1));
+    // Past the grace, `b` goes back to the start of the marker being played.
+    r.seek(&mut e, m2, wall);
+    wall = play_to(&mut r, &mut e, wall, 0.05, m2 + MARKER_BACK_GRACE_S + 0.1);
+    assert_eq!(r.marker_from(wall, false), Some(m2));
+    // From the third marker, `b` at once and `b` again 1 s later walk back one at a time.
+    r.seek(&mut e, m3, wall);
+    let t = r.marker_from(wall, false).expect("previous");
+    assert_eq!(t, m2);
+    r.seek(&mut e, t, wall);
+    wall = play_to(&mut r, &mut e, wall, 0.05, m2 + 1.0);
+    assert_eq!(r.marker_from(wall, false), Some(m1));
+    // Within the grace after the first marker there is none before it.
+    r.seek(&mut e, m1, wall);
+    assert_eq!(r.marker_from(wall, false), None);
+}
+
 #[test]
 fn no_seek_counts_a_sample_as_lost_or_twice() {
     let (_tmp, s) = recorded();

@@ -303,6 +303,7 @@ fn a_session_without_raw_bytes_exports_and_replays_from_its_samples_csv() {
     std::fs::write(&raw, b"ARMCRAW1").expect("magic only");
     let (notes, rows) = export(&dir, &out);
     assert_eq!(rows, with_raw, "{notes}");
+    assert!(notes.contains("raw.bin holds no bytes"), "{notes}");
     assert_eq!(std::fs::read_to_string(&out).expect("sto"), reference);
     std::fs::remove_file(&raw).expect("remove raw.bin");
     let (notes, rows) = export(&dir, &out);
@@ -328,4 +329,76 @@ fn a_session_without_raw_bytes_exports_and_replays_from_its_samples_csv() {
         last["sensors"]["torso"]["samples"].as_u64() > Some(200),
         "{last}"
     );
+}
+
+/// A headless replay of `dir` run to its end (fast), from `cwd`.
+fn replay_headless(dir: &Path, cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_armcap"))
+        .args(["--replay", s(dir), "--headless", "--speed", "64"])
+        .current_dir(cwd)
+        .env("XDG_CONFIG_HOME", cwd)
+        .output()
+        .expect("replay")
+}
+
+#[test]
+fn an_empty_recording_is_said_to_be_one() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    // A recording that ended before anything arrived: raw.bin holds its magic, samples.csv its
+    // header, events.jsonl nothing.
+    let dir = tmp.path().join("empty");
+    let w = SessionWriter::create(
+        &dir,
+        &SessionMeta::new("test", armcap::protocol::Protocol::Frame, 0.0),
+    )
+    .expect("create");
+    w.finish(&Default::default()).expect("finish");
+    let says = "an empty recording: raw.bin holds no bytes and samples.csv no sample";
+    let o = replay_headless(&dir, tmp.path());
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    // Before: `never connected: no connection was made`.
+    assert!(err.contains(says) && err.contains("nothing to replay"), "{err}");
+    assert!(!err.contains("never connected"), "{err}");
+    let out = tmp.path().join("o.sto");
+    let o = armcap(&["export", s(&dir), "-f", "sto", "-o", s(&out)]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains(says), "{}", stderr(&o));
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_replay_of_a_damaged_raw_bin_says_one_summary_as_export_does() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    synthetic::record_sim(&dir, 6.0, &[]);
+    let raw = dir.join("raw.bin");
+    let mut bytes = std::fs::read(&raw).expect("raw.bin");
+    let mut rng = synthetic::Lcg(21);
+    for _ in 0..2000 {
+        let at = 8 + rng.below(bytes.len() as u64 - 8) as usize;
+        bytes[at] ^= 1 << rng.below(8);
+    }
+    std::fs::write(&raw, &bytes).expect("damage");
+    let o = replay_headless(&dir, tmp.path());
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    // Before: a line per corrupt stretch and per decoder problem summary (173 lines).
+    let lines: Vec<&str> = err.lines().collect();
+    assert!(lines.len() <= 6, "{err}");
+    let reading = lines
+        .iter()
+        .find(|l| l.contains("corrupt stretch(es) skipped"))
+        .unwrap_or_else(|| panic!("the reading's summary: {err}"));
+    let stream = lines
+        .iter()
+        .filter(|l| l.contains("the recorded stream held") && l.contains("CRC error(s)"))
+        .count();
+    assert_eq!(stream, 1, "{err}");
+    assert!(!err.contains("corrupt data at byte"), "{err}");
+    // Export says the same summary of the reading.
+    let out = tmp.path().join("o.sto");
+    let (notes, _) = export(&dir, &out);
+    let sentence = reading.split("replay: ").nth(1).expect("replay: …");
+    assert!(notes.contains(sentence), "{notes}\nvs {reading}");
 }

@@ -496,3 +496,29 @@ fn a_mapped_sensor_that_never_streams_is_named_in_the_health_pane() {
         pane(&h, 40)
     );
 }
+
+/// A sensor with no quaternion yet (absent) shows a dash in the quaternion column, not the
+/// zero rotation `+0.000 +0.000 +0.000 +0.000` it once showed; the others show theirs.
+#[test]
+fn an_absent_sensor_shows_no_quaternion() {
+    let mut cfg = Config::default();
+    cfg.sensors[2].id = 5;
+    let mut h = Harness::new(&cfg);
+    h.run_until(2.0);
+    let theme = ui::Theme::new(false);
+    let pane = draw_pane(160, 7, |f, r| ui::health::render(f, r, &h.app, &theme));
+    assert!(pane.contains("quaternion w x y z"), "{pane}");
+    let row = |segment: &str| {
+        pane.lines()
+            .find(|l| l.contains(segment))
+            .unwrap_or_else(|| panic!("{segment} row: {pane}"))
+            .to_string()
+    };
+    let forearm = row("forearm");
+    assert!(!forearm.contains("+0.000"), "{forearm}");
+    assert!(forearm.matches('—').count() >= 2, "{forearm}");
+    for streaming in ["torso", "upper_arm"] {
+        let r = row(streaming);
+        assert!(r.contains(" +0.") || r.contains(" -0."), "{r}");
+    }
+}

@@ -337,7 +337,9 @@ impl RawChunks {
             chunk_index: self.report.chunks,
             skipped_bytes: skipped,
         };
-        log::warn!(
+        // Each region is in the report; the reader's caller says one summary of them
+        // (`engine::feed::raw_notes`), as export does: a damaged file must not flood the log.
+        log::debug!(
             "{}: corrupt data at byte {at} (chunk {}): skipped {skipped} bytes",
             self.path.display(),
             region.chunk_index
