@@ -54,7 +54,8 @@ pub struct SubjectProfile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arms: Option<Arms>,
     /// Segment lengths L1..L4, metres (sternum→neck, neck→shoulder, upper arm, forearm): the
-    /// one arm's, or the right arm's.
+    /// one arm's, or the right arm's; stored to 0.1 mm ([`rounded_lengths`]).
+    #[serde(serialize_with = "stored_lengths")]
     pub segments_m: [f64; 4],
     /// With both arms, the left arm's L1..L4, metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -67,6 +68,21 @@ pub struct SubjectProfile {
     pub calibration: Option<SavedCalibration>,
 }
 
+/// Steps per metre segment lengths are stored to (0.1 mm: lengths from `--height` are
+/// products like 0.16463999999999995, which a file should say as 0.1646).
+pub const LENGTH_STEPS_PER_M: f64 = 1e4;
+
+/// `lengths` rounded to 1 / [`LENGTH_STEPS_PER_M`]: what a profile stores. Dividing the whole
+/// number of steps gives the double nearest the short decimal, so it prints as that decimal
+/// and rounds to itself again (a saved profile reads back and saves unchanged).
+pub fn rounded_lengths(lengths: [f64; 4]) -> [f64; 4] {
+    lengths.map(|l| (l * LENGTH_STEPS_PER_M).round() / LENGTH_STEPS_PER_M)
+}
+
+fn stored_lengths<S: serde::Serializer>(l: &[f64; 4], s: S) -> Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&rounded_lengths(*l), s)
+}
+
 impl SubjectProfile {
     /// A new profile named `name` for a one-arm body and sensor map (see
     /// [`SubjectProfile::for_body`] for both arms).
@@ -75,7 +91,7 @@ impl SubjectProfile {
             name: name.to_string(),
             side,
             arms: None,
-            segments_m,
+            segments_m: rounded_lengths(segments_m),
             segments_left_m: None,
             sensors: map
                 .iter()
@@ -95,7 +111,7 @@ impl SubjectProfile {
         if body.arms() == Arms::Both {
             p.arms = Some(Arms::Both);
             p.side = Side::Right;
-            p.segments_left_m = Some(body.left_lengths_m());
+            p.segments_left_m = Some(rounded_lengths(body.left_lengths_m()));
         }
         p
     }
