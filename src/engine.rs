@@ -293,6 +293,7 @@ impl Engine {
                     origin: change.origin,
                     poses: change.poses.clone(),
                     calibration: calibration.map(Box::new),
+                    made_at_s: Some(change.made_at_s),
                 },
             );
         }
@@ -564,8 +565,10 @@ impl Engine {
         if f.adopted != Some(index) {
             f.adopted = Some(index);
             let cal = f.timeline.at(t_s).cloned();
+            // Made when the recording says (its age as seen live), never after it took effect.
+            let made_at_s = f.timeline.made_at(index).map_or(t_s, |m| m.min(t_s));
             // Following the recording: the chain takes it, nothing is recorded or saved.
-            self.adopt_calibration(cal, t_s);
+            self.adopt_calibration(cal, made_at_s);
         }
     }
 

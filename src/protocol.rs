@@ -492,6 +492,9 @@ pub struct LinkStats {
     pub parse_errors: u64,
     /// Frames missing according to the link sequence (frame) or packet counter (teapot).
     pub lost_frames: u64,
+    /// Bytes no protocol could decode: the quiet stretches `--protocol auto` gave up a lock
+    /// over (0 for a fixed protocol, whose garbage shows as framing errors).
+    pub undecodable_bytes: u64,
 }
 
 impl LinkStats {
@@ -504,6 +507,7 @@ impl LinkStats {
             framing_errors: self.framing_errors + o.framing_errors,
             parse_errors: self.parse_errors + o.parse_errors,
             lost_frames: self.lost_frames + o.lost_frames,
+            undecodable_bytes: self.undecodable_bytes + o.undecodable_bytes,
         }
     }
 }

@@ -82,6 +82,7 @@ fn build_base() -> Base {
                 origin: CalibrationOrigin::InForce,
                 poses: Vec::new(),
                 calibration: None,
+                made_at_s: Some(-4.0),
             },
         ),
         (0.3, SessionEvent::Marker { label: "m".into() }),

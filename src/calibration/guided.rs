@@ -118,7 +118,13 @@ struct Capturing {
     /// Every segment of the body with its window's samples.
     samples: Vec<(BodySegment, Vec<DQuat>)>,
     rejection: Option<CaptureError>,
+    /// Windows in a row in which the same sensor sent nothing.
+    silent_windows: u32,
 }
+
+/// Windows in a row without one sample of a sensor after which the pose is given up: a sensor
+/// that is mapped but never streams will not start within the timeout either.
+pub const SILENT_WINDOWS_TO_FAIL: u32 = 3;
 
 #[derive(Debug, Clone)]
 enum Step {
@@ -142,6 +148,8 @@ pub struct GuidedCalibration {
     tpose: Option<BodyCapture>,
     current: Option<Calibration>,
     undo_stack: Vec<Option<Calibration>>,
+    /// The sensor that sent nothing, when that failed the last pose.
+    silent: Option<BodySegment>,
 }
 
 impl GuidedCalibration {
@@ -157,6 +165,7 @@ impl GuidedCalibration {
             tpose: None,
             current: None,
             undo_stack: Vec::new(),
+            silent: None,
         }
     }
 
@@ -234,6 +243,7 @@ impl GuidedCalibration {
                     first_start_s: now_s,
                     samples,
                     rejection: None,
+                    silent_windows: 0,
                 }));
                 None
             }
@@ -249,7 +259,22 @@ impl GuidedCalibration {
                         );
                         self.fail(reason)
                     }
+                    Err(CaptureError::Empty { segment })
+                        if silent_again(c, segment) >= SILENT_WINDOWS_TO_FAIL =>
+                    {
+                        self.silent = Some(segment);
+                        let reason = format!(
+                            "the {segment} sensor sends nothing (no sample in {SILENT_WINDOWS_TO_FAIL} \
+                             windows of the {}): check that it is connected and that the sensor map \
+                             gives its id",
+                            c.pose
+                        );
+                        self.fail(reason)
+                    }
                     Err(e) => {
+                        if !matches!(e, CaptureError::Empty { .. }) {
+                            c.silent_windows = 0;
+                        }
                         c.rejection = Some(e);
                         c.window_start_s = now_s;
                         for (_, v) in &mut c.samples {
@@ -295,6 +320,22 @@ impl GuidedCalibration {
                 Some(GuidedOutcome::Calibrated(done))
             }
             Err(e) => self.fail(e.to_string()),
+        }
+    }
+
+    /// The sensor whose silence failed the last pose (once: it is taken).
+    pub fn take_silent_sensor(&mut self) -> Option<BodySegment> {
+        self.silent.take()
+    }
+
+    /// Name the silent sensor's id in the failure shown (the machine knows segments, not ids).
+    pub fn name_silent_sensor(&mut self, segment: BodySegment, id: u8) {
+        if let Step::Failed(reason) = &mut self.step {
+            *reason = reason.replacen(
+                &format!("the {segment} sensor "),
+                &format!("the {segment} sensor (id {id}) "),
+                1,
+            );
         }
     }
 
@@ -359,6 +400,14 @@ impl GuidedCalibration {
             Step::Failed(reason) => Phase::Failed(reason.clone()),
         }
     }
+}
+
+/// Count one more window in which `segment` sent nothing (a different silent sensor starts the
+/// count again); the windows in a row so far.
+fn silent_again(c: &mut Capturing, segment: BodySegment) -> u32 {
+    let same = matches!(&c.rejection, Some(CaptureError::Empty { segment: s }) if *s == segment);
+    c.silent_windows = if same { c.silent_windows + 1 } else { 1 };
+    c.silent_windows
 }
 
 #[cfg(test)]
@@ -491,6 +540,33 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// A mapped sensor that never streams: the pose is given up after a few windows (not after
+    /// the whole timeout, nor never), naming the silent sensor.
+    #[test]
+    fn a_sensor_that_sends_nothing_fails_the_pose_after_a_few_windows_naming_it() {
+        let mut m = machine();
+        m.start(0.0);
+        let mut t = 0.0;
+        let outcome = loop {
+            assert!(t < GuidedSettings::DEFAULT.timeout_s, "never gave up");
+            for s in [Segment::Torso, Segment::UpperArm] {
+                m.push(t, BodySegment::unsided(s), raw(Pose::TPose, 0.0)[s.index()]);
+            }
+            if let Some(o) = m.tick(t) {
+                break o;
+            }
+            t += DT_S;
+        };
+        let GuidedOutcome::Failed(reason) = outcome else {
+            panic!("{outcome:?}")
+        };
+        assert!(reason.contains("forearm sensor sends nothing"), "{reason}");
+        let windows = f64::from(SILENT_WINDOWS_TO_FAIL) * GuidedSettings::DEFAULT.capture_s;
+        let countdown = GuidedSettings::DEFAULT.countdown_s;
+        assert!(t < countdown + windows + 0.1, "gave up at {t} s");
+        assert!(t >= countdown + windows - 0.1, "gave up early at {t} s");
     }
 
     #[test]

@@ -11,6 +11,8 @@ use super::Calibration;
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Timeline {
     entries: Vec<(f64, Option<Calibration>)>,
+    /// When each entry's calibration was made, when it was not at its time (recorded).
+    made_at_s: Vec<Option<f64>>,
 }
 
 impl Timeline {
@@ -18,16 +20,35 @@ impl Timeline {
     pub fn fixed(c: Calibration) -> Timeline {
         Timeline {
             entries: vec![(f64::NEG_INFINITY, Some(c))],
+            made_at_s: vec![None],
         }
     }
 
     /// The calibrations in force from each time on (`None`: uncalibrated from then), in time
     /// order; leading uncalibrated entries are dropped, so the first calibration also covers
     /// what comes before it.
-    pub fn from_entries(mut entries: Vec<(f64, Option<Calibration>)>) -> Timeline {
-        let first = entries.iter().position(|(_, c)| c.is_some()).unwrap_or(0);
+    pub fn from_entries(entries: Vec<(f64, Option<Calibration>)>) -> Timeline {
+        Self::from_made_entries(entries.into_iter().map(|(t, c)| (t, c, None)).collect())
+    }
+
+    /// As [`Timeline::from_entries`], each entry with when its calibration was made (`None`:
+    /// at its time).
+    pub fn from_made_entries(
+        mut entries: Vec<(f64, Option<Calibration>, Option<f64>)>,
+    ) -> Timeline {
+        let first = entries
+            .iter()
+            .position(|(_, c, _)| c.is_some())
+            .unwrap_or(0);
         entries.drain(..first);
-        Timeline { entries }
+        let made_at_s = entries.iter().map(|e| e.2).collect();
+        let entries = entries.into_iter().map(|(t, c, _)| (t, c)).collect();
+        Timeline { entries, made_at_s }
+    }
+
+    /// When entry `index`'s calibration was made, if the recording said (else: at its time).
+    pub fn made_at(&self, index: usize) -> Option<f64> {
+        self.made_at_s.get(index).copied().flatten()
     }
 
     /// Index of the entry in force at `t_s`.

@@ -219,8 +219,15 @@ impl Calibrations {
                     made_at_s: now_s,
                 })
             }
-            Some(GuidedOutcome::Failed(why)) => {
-                log::warn!("calibration failed: {why}");
+            Some(GuidedOutcome::Failed(_)) => {
+                if let Some(seg) = self.guided.take_silent_sensor()
+                    && let Some(&(id, _)) = map.iter().find(|(_, s)| *s == seg)
+                {
+                    self.guided.name_silent_sensor(seg, id);
+                }
+                if let Phase::Failed(why) = self.guided.phase() {
+                    log::warn!("calibration failed: {why}");
+                }
                 None
             }
             None => None,

@@ -112,7 +112,9 @@ impl Driver {
     pub fn ended(&self) -> bool {
         match self {
             Driver::Live(_) => false,
-            Driver::Replay(r) => r.replayer.clock().at_end(r.wall_s()),
+            // Not the clock at this instant: a loaded machine can pass the end between the
+            // last pump and this check, and the end's frames and summary would be skipped.
+            Driver::Replay(r) => r.replayer.ended(),
         }
     }
 

@@ -63,9 +63,14 @@ pub fn plan(events: &[TimedEvent]) -> SessionPlan {
                 p.heading_seed = heading.clone();
             }
             SessionEvent::Calibrated {
-                calibration, poses, ..
+                calibration,
+                poses,
+                made_at_s,
+                ..
             } => {
-                entries.push((e.t, calibration.as_deref().cloned()));
+                // A damaged file's time (not finite, after the event) is not believed.
+                let made = made_at_s.filter(|m| m.is_finite() && *m <= e.t);
+                entries.push((e.t, calibration.as_deref().cloned(), made));
                 let tposes = poses.iter().filter(|pt| pt.pose == Pose::TPose);
                 p.tpose_times.extend(tposes.map(|pt| pt.t));
             }
@@ -83,7 +88,7 @@ pub fn plan(events: &[TimedEvent]) -> SessionPlan {
     entries.sort_by(|a, b| a.0.total_cmp(&b.0));
     // Uncalibrated stretches before the first calibration take it (the opening T-pose, captured
     // before its solve finished, is calibrated too): "before the first entry, the first applies".
-    let timeline = Timeline::from_entries(entries);
+    let timeline = Timeline::from_made_entries(entries);
     if !timeline.is_empty() {
         p.timeline = Some(timeline);
         p.legacy_poses = false;

@@ -244,6 +244,7 @@ impl Engine {
         let heading = self.pipeline.heading_seed();
         let device = self.device.clone();
         let calibration = self.current_calibration().map(Box::new);
+        let made_at_s = self.calibrations.current().map(|c| c.at_s);
         let Some(r) = self.recordings.first_unstarted_mut() else {
             return;
         };
@@ -266,6 +267,7 @@ impl Engine {
                 origin: CalibrationOrigin::InForce,
                 poses: Vec::new(),
                 calibration,
+                made_at_s,
             },
         );
         // The device may have introduced itself after the metadata was written.

@@ -149,6 +149,13 @@ impl Replayer {
         })
     }
 
+    /// True once a pump has fed the whole session and finished the engine (the end's frames
+    /// made, its summary said): what "the replay ended" means to a front-end, whatever the
+    /// wall clock says since.
+    pub fn ended(&self) -> bool {
+        self.ended
+    }
+
     /// True when the session holds no sample to replay ([`SessionFeed::is_empty`]).
     pub fn is_empty(&self) -> bool {
         self.feed.is_empty()

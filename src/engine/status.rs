@@ -129,6 +129,8 @@ pub struct LinkStatus {
     pub lost_frames: u64,
     /// Frames missing inside a connect backlog (the device dropped them while nobody read).
     pub backlog_lost_frames: u64,
+    /// Bytes no protocol could decode (`--protocol auto` gave up a lock over them).
+    pub undecodable_bytes: u64,
     /// Reconnections.
     pub reconnects: u64,
     /// The wire protocol the decoder speaks (`auto` while sniffing); `None` before the first

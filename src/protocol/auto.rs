@@ -22,8 +22,13 @@ const LOCK_MARGIN: u32 = 2;
 /// the one with the fewest problems), so the buffer stays bounded.
 pub const SNIFF_CAP: usize = 4096;
 /// Bytes without a good message (only problems, or no message at all) after which a locked
-/// decoder is dropped and sniffing starts again.
+/// decoder is dropped and sniffing starts again; doubled after every re-sniff that found
+/// nothing better, up to [`RESNIFF_MAX_BYTES`] (a stream nothing decodes is tried again ever
+/// more rarely, not every 4 kB), and back to this once something decodes.
 pub const RESNIFF_BYTES: usize = 4096;
+/// The longest quiet stretch the re-sniff backoff waits for (1 MiB: about 90 s of a 115 200
+/// baud stream).
+pub const RESNIFF_MAX_BYTES: usize = 1 << 20;
 /// Bytes without a good message after which the other protocols are tried beside a locked
 /// decoder that still yields chatter (a probe).
 pub const PROBE_AFTER_BYTES: usize = 256;
@@ -83,6 +88,10 @@ pub struct AutoDecoder {
     retired: LinkStats,
     bytes: u64,
     resniffs: u64,
+    /// Re-sniffs in a row with no good message since (the backoff's exponent).
+    fruitless: u32,
+    /// Bytes of the quiet stretches given up over.
+    undecodable_bytes: u64,
     scratch: Vec<Message>,
 }
 
@@ -165,6 +174,8 @@ impl AutoDecoder {
             retired: LinkStats::default(),
             bytes: 0,
             resniffs: 0,
+            fruitless: 0,
+            undecodable_bytes: 0,
             scratch: Vec::new(),
         }
     }
@@ -172,6 +183,11 @@ impl AutoDecoder {
     /// How many times a lock was given up (sniffing again, or a probe taking over).
     pub fn resniffs(&self) -> u64 {
         self.resniffs
+    }
+
+    /// Quiet bytes after which a lock is given up now ([`RESNIFF_BYTES`], backed off).
+    pub fn resniff_after_bytes(&self) -> usize {
+        (RESNIFF_BYTES << self.fruitless.min(8)).min(RESNIFF_MAX_BYTES)
     }
 
     /// The protocol locked onto, if any.
@@ -242,6 +258,7 @@ impl AutoDecoder {
         let new = &out[start..];
         if new.iter().any(Message::is_good) {
             lock.understood();
+            self.fruitless = 0;
             return;
         }
         lock.quiet_bytes += bytes.len();
@@ -260,12 +277,18 @@ impl AutoDecoder {
             State::Locked(lock) => lock,
             State::Sniffing { .. } => return,
         };
-        if lock.quiet_bytes >= RESNIFF_BYTES
+        if lock.quiet_bytes >= self.resniff_after_bytes()
             && (lock.quiet_problems > 0 || lock.quiet_messages == 0)
         {
+            let quiet = lock.quiet_bytes;
+            let protocol = lock.protocol;
+            self.undecodable_bytes += quiet as u64;
+            self.fruitless += 1;
             let text = format!(
-                "{}: nothing decodable in {} bytes; sniffing again",
-                lock.protocol, lock.quiet_bytes
+                "{protocol}: nothing decodable in {quiet} bytes; sniffing again (next after {} \
+                 quiet bytes; {} undecodable so far)",
+                self.resniff_after_bytes(),
+                self.undecodable_bytes
             );
             self.retire();
             out.push(Message::Notice(self.counted(text)));
@@ -383,6 +406,7 @@ impl Decoder for AutoDecoder {
         };
         LinkStats {
             bytes: self.bytes,
+            undecodable_bytes: self.undecodable_bytes,
             ..self.retired.plus(LinkStats {
                 bytes: 0,
                 ..current

@@ -420,3 +420,49 @@ proptest::proptest! {
         proptest::prop_assert_eq!(d.stats().bytes, w.len() as u64);
     }
 }
+
+/// A stream nothing decodes (binary noise without a line end or a delimiter for a long while): the re-sniffs back off (a few, not one per
+/// 4 kB: 600 kB once gave ~150), every given-up byte is counted as undecodable, and a stream
+/// that starts speaking afterwards is still taken within a few hundred bytes.
+#[test]
+fn an_undecodable_stream_re_sniffs_ever_more_rarely_and_is_counted() {
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let noise: Vec<u8> = (0..600_000)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            // High bytes only: no line ends, no packet start, no frame delimiter.
+            (x >> 24) as u8 | 0x80
+        })
+        .collect();
+    for chunk in [64usize, 4096] {
+        let mut d = AutoDecoder::new(DecoderOptions::default());
+        let out = feed_in(&mut d, &noise, chunk);
+        let notes = notices(&out);
+        let every_4k = noise.len() / (2 * RESNIFF_BYTES);
+        assert!(
+            (3..=10).contains(&notes.len()),
+            "reads of {chunk}: {} re-sniffs (without backoff about {every_4k}): {notes:?}",
+            notes.len()
+        );
+        let st = d.stats();
+        assert!(
+            st.undecodable_bytes > noise.len() as u64 / 2 && st.undecodable_bytes <= st.bytes,
+            "reads of {chunk}: {st:?}"
+        );
+        assert!(d.resniff_after_bytes() > RESNIFF_BYTES, "backed off");
+        let out = feed_in(&mut d, &units(Protocol::Frame, 0, 300), chunk);
+        assert_eq!(d.locked(), Some(Protocol::Frame), "reads of {chunk}");
+        assert!(
+            sample_count(&out) >= 240,
+            "reads of {chunk}: {}",
+            sample_count(&out)
+        );
+        assert_eq!(
+            d.resniff_after_bytes(),
+            RESNIFF_BYTES,
+            "reset once it decodes"
+        );
+    }
+}

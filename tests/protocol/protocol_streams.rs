@@ -539,6 +539,7 @@ fn frame_counters_equal_injected_faults() {
                 framing_errors: 2 * n,
                 parse_errors: 2 * n,
                 lost_frames: lost,
+                undecodable_bytes: 0,
             };
             assert_eq!(st, want, "seed {seed} via {p}");
             assert_eq!(samples(&out).len() as u64, want.frames);
@@ -595,6 +596,7 @@ fn teapot_counters_equal_injected_faults() {
                 framing_errors: 3 * n, // garbage, truncated, broken sync
                 parse_errors: 0,
                 lost_frames: 3 * n, // dropped, truncated, broken sync
+                undecodable_bytes: 0,
             };
             assert_eq!(st, want, "seed {seed} via {p}");
             // Garbage may hold text-looking pieces between LFs; the banner comes first.
@@ -660,6 +662,7 @@ fn text_counters_equal_injected_faults() {
                 framing_errors: 2 * n,
                 parse_errors: n,
                 lost_frames: 0,
+                undecodable_bytes: 0,
             };
             assert_eq!(st, want, "seed {seed} via {p}");
             let nan = samples(&out)

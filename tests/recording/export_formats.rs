@@ -408,6 +408,12 @@ fn exports_are_byte_identical_across_runs_and_flags_match_recorded_calibration()
     ] {
         let a = export(&fx.session, f);
         assert_eq!(a, export(&again, f), "{f:?} differs between runs");
+        if f == Format::Osim {
+            // The model holds the body, not the motion: a calibration flag is refused there.
+            let e = export_session(&again, f, &flags).expect_err("--calibrate on osim");
+            assert!(e.to_string().contains("no effect on --format osim"), "{e}");
+            continue;
+        }
         let b = export_session(&again, f, &flags)
             .expect("export with flags")
             .0;

@@ -277,3 +277,71 @@ fn a_headless_replay_ends_at_the_recordings_end() {
         assert_eq!(lost, 0, "{line}");
     }
 }
+
+/// A calibration made before the recording started is replayed with its age as seen live
+/// (made 9 s before the start: "9 s ago" at the start, not "0 s ago"), and one made during the
+/// recording at its own time.
+#[test]
+fn a_replay_shows_the_calibrations_age_as_seen_live() {
+    use armcap::engine::EngineCommand;
+    use armcap::engine::export::{ExportOptions, session_config};
+    use armcap::engine::harness::{STEP_S, SimHarness};
+    let mut cfg = Config::default();
+    cfg.calibration.countdown_s = 1.0;
+    let opts = EngineOptions {
+        can_record: true,
+        source_label: "simulator".into(),
+        ..EngineOptions::default()
+    };
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    let mut h = SimHarness::new(&cfg, opts);
+    h.run_until(2.0);
+    let made = h.calibrate().expect("calibrated");
+    h.run_until(made + 9.0);
+    let live = h.engine.status(h.now_s).calibration.made_at_s;
+    assert_eq!(live, Some(made));
+    let fx = h.command(EngineCommand::RecordStart {
+        dir: Some(dir.clone()),
+    });
+    assert!(matches!(fx.reply, Some(Ok(_))), "{:?}", fx.reply);
+    let start = h.now_s;
+    h.run_until(start + 3.0);
+    let fx = h.command(EngineCommand::RecordStop);
+    assert!(matches!(fx.reply, Some(Ok(_))), "{:?}", fx.reply);
+    for _ in 0..200 {
+        if h.engine.recording().is_none() {
+            break;
+        }
+        h.step(STEP_S);
+    }
+    let s = Session::open(&dir).expect("session");
+    let (cfg, _) = session_config(&s.meta, &ExportOptions::default()).expect("meta");
+    let (timeline, _) = recorded_timeline(&s, &cfg).expect("timeline");
+    let mut r = Replayer::open(&s, timeline).expect("replay");
+    let mut e = Engine::new(&cfg, EngineOptions::default());
+    r.begin(&mut e, 0.0);
+    let mut wall = 0.0;
+    let at = loop {
+        wall += 0.05;
+        let pos = r.pump(&mut e, wall);
+        e.on_frame(pos);
+        if let Some(m) = e.status(pos).calibration.made_at_s {
+            break (pos, m);
+        }
+        assert!(
+            wall < 10.0,
+            "the replay never took the recorded calibration"
+        );
+    };
+    let (pos, made_at) = at;
+    assert!(
+        (made_at - made).abs() < 1e-6,
+        "made at {made_at} s, live {made} s"
+    );
+    let age = pos - made_at;
+    assert!(
+        (9.0..9.6).contains(&age),
+        "age {age:.2} s at the replay's start"
+    );
+}

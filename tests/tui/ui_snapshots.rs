@@ -526,3 +526,32 @@ fn an_absent_sensor_shows_no_quaternion() {
         assert!(r.contains(" +0.") || r.contains(" -0."), "{r}");
     }
 }
+
+/// `c` with a mapped sensor that never streams: the pose is given up after a few windows, and
+/// the overlay names the silent sensor and its id (it once retried "again: no forearm samples in
+/// the window" for ever).
+#[test]
+fn calibrating_with_a_silent_sensor_stops_and_names_it() {
+    let mut cfg = Config::default();
+    cfg.sensors[2].id = 5;
+    let mut h = Harness::new(&cfg);
+    h.run_until(1.0);
+    h.request(CalibrationRequest::Guided);
+    let deadline = h.now_s + 15.0;
+    let why = loop {
+        assert!(h.now_s < deadline, "the capture never gave up");
+        h.run_until(h.now_s + 0.1);
+        let st = h.sim.engine.status(h.now_s);
+        if let Some(armcap::engine::status::GuidedStatus::Failed { why, .. }) =
+            st.calibration.guided
+        {
+            break why;
+        }
+    };
+    assert!(
+        why.contains("the forearm sensor (id 5) sends nothing"),
+        "{why}"
+    );
+    let screen = draw_pane(80, 24, |f, _| ui::render(f, &h.app));
+    assert!(screen.contains("sends nothing"), "{screen}");
+}

@@ -133,6 +133,7 @@ fn link_status(
         parse_errors: s.parse_errors,
         lost_frames: s.lost_frames.saturating_sub(backlog_lost),
         backlog_lost_frames: backlog_lost,
+        undecodable_bytes: s.undecodable_bytes,
         reconnects: l.map_or(0, |l| l.reconnects),
         protocol: l.map(|l| l.protocol),
         paused: l.is_some_and(|l| l.paused),

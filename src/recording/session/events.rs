@@ -53,6 +53,11 @@ pub enum SessionEvent {
         poses: Vec<PoseTime>,
         /// The solve; `null` = uncalibrated from here on.
         calibration: Option<Box<crate::calibration::Calibration>>,
+        /// When this calibration was made (session time, s): before `t` for the one in force
+        /// when the recording started or one an undo brought back, so a replay shows its age
+        /// as the monitor did live. Absent in sessions written before 0.3 (made at `t`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        made_at_s: Option<f64>,
     },
     /// Written by armcap before 0.2 (and still read): a calibration pose was captured
     /// (`tpose`, `npose`) around `t`; the solve itself was not stored, so readers re-solve it.
