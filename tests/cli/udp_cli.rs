@@ -164,7 +164,7 @@ fn a_simulated_pair_of_boards_on_udp_calibrates_and_the_angles_follow_the_truth(
         let l = err
             .recv_timeout(LINE)
             .expect("the monitor says where it listens");
-        if let Some(p) = l.strip_prefix("armcap: connected to udp://127.0.0.1:") {
+        if let Some((_, p)) = l.split_once("connected to udp://127.0.0.1:") {
             break p.trim().to_string();
         }
     };

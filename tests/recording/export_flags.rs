@@ -91,15 +91,21 @@ fn from_past_the_end_is_refused_saying_where_the_session_ends() {
     }
 }
 
-#[test]
-fn flags_that_would_do_nothing_are_refused() {
+/// A recorded session with board-fused sensors (the built-in defaults) and independent
+/// headings: the elbow correction is on.
+fn board_session() -> (tempfile::TempDir, std::path::PathBuf) {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("s");
-    // Board-fused sensors (the built-in defaults), independent headings: the elbow correction
-    // is on.
     synthetic::record_sim(&dir, 4.0, &[]);
+    (tmp, dir)
+}
+
+const CAL: [&str; 2] = ["--calibrate", "tpose@0.5"];
+
+#[test]
+fn motion_flags_on_osim_are_refused() {
+    let (tmp, dir) = board_session();
     let d = s(&dir);
-    let cal = ["--calibrate", "tpose@0.5"];
     let osim = tmp.path().join("m.osim");
     let o = s(&osim);
     for flags in [
@@ -118,90 +124,61 @@ fn flags_that_would_do_nothing_are_refused() {
     }
     let ok = armcap(&["export", d, "-f", "osim", "-o", o, "--side", "left"]);
     assert!(ok.status.success(), "{}", stderr(&ok));
+}
 
+#[test]
+fn offline_on_board_fused_sensors_is_refused() {
+    let (tmp, dir) = board_session();
+    let d = s(&dir);
     let csv = tmp.path().join("o.csv");
     let c = s(&csv);
     let offline = "--offline smooths the host fusion, and every sensor of this session uses \
                    the board's own orientation";
     refused(
-        &[&["export", d, "-f", "csv", "-o", c, "--offline"][..], &cal].concat(),
+        &[&["export", d, "-f", "csv", "-o", c, "--offline"][..], &CAL].concat(),
         &csv,
         &[offline, "--fusion host-6d"],
     );
     refused(
-        &[&["process", d, "-o", c, "--offline"][..], &cal].concat(),
+        &[&["process", d, "-o", c, "--offline"][..], &CAL].concat(),
         &csv,
         &[offline],
     );
     let host = [
         &["export", d, "-f", "csv", "-o", c, "--offline"][..],
-        &cal,
+        &CAL,
         &["--fusion", "host-6d"],
     ]
     .concat();
     let r = armcap(&host);
     assert!(r.status.success(), "{}", stderr(&r));
+}
 
+#[test]
+fn causal_without_the_heading_correction_is_refused() {
+    let (tmp, dir) = board_session();
+    let d = s(&dir);
+    let csv = tmp.path().join("o.csv");
+    let c = s(&csv);
     let causal = "--causal says how the elbow heading correction is applied, and it is off here";
     let samples = dir.join("samples.csv");
+    let sm = s(&samples);
+    let off = ["--causal", "--heading-correction", "off"];
+    let shared = ["--causal", "--heading", "shared"];
     for args in [
-        &[
-            "export",
-            d,
-            "-f",
-            "csv",
-            "-o",
-            c,
-            "--causal",
-            "--heading-correction",
-            "off",
-        ][..],
-        &[
-            "export",
-            d,
-            "-f",
-            "sto",
-            "-o",
-            c,
-            "--causal",
-            "--heading",
-            "shared",
-        ],
-        &[
-            "process",
-            d,
-            "-o",
-            c,
-            "--causal",
-            "--heading-correction",
-            "off",
-        ],
-        &[
-            "process",
-            s(&samples),
-            "-o",
-            c,
-            "--causal",
-            "--heading-correction",
-            "off",
-        ],
-        &[
-            "process",
-            s(&samples),
-            "-o",
-            c,
-            "--causal",
-            "--heading",
-            "shared",
-        ],
+        [&["export", d, "-f", "csv", "-o", c][..], &off].concat(),
+        [&["export", d, "-f", "sto", "-o", c][..], &shared].concat(),
+        [&["process", d, "-o", c][..], &off].concat(),
+        [&["process", sm, "-o", c][..], &off].concat(),
+        [&["process", sm, "-o", c][..], &shared].concat(),
     ] {
         refused(
-            &[args, &cal].concat(),
+            &[&args[..], &CAL].concat(),
             &csv,
             &[causal, "--heading-correction elbow"],
         );
     }
-    let r = armcap(&[&["export", d, "-f", "csv", "-o", c, "--causal"][..], &cal].concat());
+    let r = armcap(&[&["export", d, "-f", "csv", "-o", c, "--causal"][..], &CAL].concat());
     assert!(r.status.success(), "{}", stderr(&r));
 }
 
