@@ -150,3 +150,47 @@ fn a_csv_and_its_session_take_the_same_window_edges() {
     let first = |t: &str| t.lines().nth(1).map(str::to_string).expect("a row");
     assert_eq!(first(&from_dir), first(&from_csv));
 }
+
+/// `process SESSION/samples.csv` takes the heading mode, side, lengths and map from the
+/// session's meta.json (it once defaulted to shared headings: up to 81° of elevation and 180°
+/// of forearm rotation off), and a board-fused CSV outside a session defaults to independent
+/// headings: both give what `process DIR` gives.
+#[test]
+fn a_sessions_samples_csv_is_processed_with_the_sessions_configuration() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    crate::support::synthetic::record_sim(&dir, 6.0, &[]);
+    let loose = tmp.path().join("loose.csv");
+    std::fs::copy(dir.join("samples.csv"), &loose).expect("copy");
+    let run = |input: &std::path::Path, extra: &[&str]| {
+        let out = tmp.path().join("o.csv");
+        let _ = std::fs::remove_file(&out);
+        let o = armcap()
+            .arg("process")
+            .arg(input)
+            .arg("-o")
+            .arg(&out)
+            .args(["--calibrate", "tpose@1", "--calibrate", "npose@4"])
+            .args(extra)
+            .env("ARMCAP_NO_USER_CONFIG", "1")
+            .current_dir(tmp.path())
+            .output()
+            .expect("process");
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{input:?} {extra:?}: {err}");
+        (std::fs::read_to_string(&out).expect("output"), err)
+    };
+    let (in_session, err) = run(&dir.join("samples.csv"), &[]);
+    assert!(
+        err.contains("configuration from the session's meta.json"),
+        "{err}"
+    );
+    let (independent, _) = run(&dir.join("samples.csv"), &["--heading", "independent"]);
+    let (shared, _) = run(&dir.join("samples.csv"), &["--heading", "shared"]);
+    let (outside, _) = run(&loose, &[]);
+    assert_eq!(in_session, independent, "the session's heading mode");
+    assert_ne!(in_session, shared, "shared headings would change the angles");
+    // Outside a session, board quaternions (no raw channels) default to independent too.
+    let rows = |t: &str| t.lines().skip(1).take(50).map(str::to_string).collect::<Vec<_>>();
+    assert_eq!(rows(&outside), rows(&in_session));
+}
