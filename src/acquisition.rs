@@ -12,7 +12,9 @@ pub mod allow;
 pub mod boards;
 pub mod chunks;
 pub mod clock_fit;
+pub mod decoded;
 pub mod health;
+pub mod intake;
 pub mod multi;
 pub mod source;
 mod thread;
@@ -26,7 +28,8 @@ use std::time::{Duration, Instant};
 
 use crate::protocol::{Decoder, LinkStats, Message, Sample};
 
-pub use chunks::{ChunkDecoder, Decoded};
+pub use chunks::ChunkDecoder;
+pub use decoded::Decoded;
 pub use source::{Connector, LinkError, OpenError, SerialConnector, Source};
 
 /// Baud rate that erases an Arduino Due's flash when a port is opened at it ("1200 bps touch").

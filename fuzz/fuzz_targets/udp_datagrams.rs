@@ -9,7 +9,7 @@
 use std::net::{Ipv4Addr, SocketAddrV4};
 
 use armcap::acquisition::boards::{BoardSettings, MAX_BOARDS};
-use armcap::acquisition::chunks::Decoded;
+use armcap::acquisition::Decoded;
 use armcap::acquisition::udp::wrap_datagram;
 use armcap::acquisition::{ChunkDecoder, clock_fit::stamp_of_session_s};
 use armcap::protocol::frame::FrameDecoder;

@@ -14,8 +14,8 @@
 use std::collections::{BTreeMap, VecDeque};
 
 use super::allow::AllowList;
-use super::chunks::Decoded;
 use super::clock_fit::{ClockFit, session_s_of_stamp, stamp_of_session_s};
+use super::decoded::Decoded;
 use crate::protocol::frame::{
     BoardStatus, BoardTag, Command, ForwardVia, Forwarded, encode_command, encode_send_to,
 };
@@ -186,7 +186,7 @@ pub struct BoardsReport {
     /// Boards beyond [`MAX_BOARDS`] (their frames dropped).
     pub overflow: u64,
     /// What a UDP socket (or another host intake) took in and dropped, when there is one.
-    pub intake: Option<super::udp::IntakeStats>,
+    pub intake: Option<super::intake::IntakeStats>,
 }
 
 /// One board's state.

@@ -10,17 +10,9 @@
 
 use super::DecoderFactory;
 use super::boards::{BoardSettings, BoardTable, BoardsReport};
+use super::decoded::Decoded;
 use super::timebase::Timebase;
-use crate::protocol::{Decoder, LinkStats, Message, Sample};
-
-/// What one chunk decodes into.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Decoded {
-    /// A sample with its host time (device time mapped when the protocol has one).
-    Sample(f64, Sample),
-    /// Any other message (HELLO, STATUS, LOG, problems).
-    Other(Message),
-}
+use crate::protocol::{Decoder, LinkStats, Message};
 
 /// A protocol decoder and a device→host timebase, restarted together at each connection.
 pub struct ChunkDecoder {

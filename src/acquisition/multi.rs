@@ -22,10 +22,10 @@ use std::time::{Duration, Instant};
 
 use super::allow::AllowList;
 use super::clock_fit::stamp_of_session_s;
+use super::intake::IntakeStats;
 use super::source::{Connection, Connector, LinkError, OpenError, SerialConnector, Source};
 use super::udp::{
-    Counters, IntakeStats, Outbox, Pushed, Queue, UDP_SCHEME, UdpConnector, UdpIntake,
-    parse_send_to, stats,
+    Counters, Outbox, Pushed, Queue, UDP_SCHEME, UdpConnector, UdpIntake, parse_send_to, stats,
 };
 use crate::protocol::frame::{
     BoardTag, ForwardVia, MAX_ENCODED, MAX_HOST_FORWARDED_FRAME, PROTO_V1, cobs_encode,

@@ -16,7 +16,7 @@ pub trait Source: Send {
     fn write(&mut self, bytes: &[u8]) -> Result<(), LinkError>;
     /// What the source took in and dropped before any decoding (a UDP socket), if it keeps
     /// such counters.
-    fn intake(&self) -> Option<super::udp::IntakeStats> {
+    fn intake(&self) -> Option<super::intake::IntakeStats> {
         None
     }
 }

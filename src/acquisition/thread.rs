@@ -7,7 +7,8 @@
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::time::{Duration, Instant};
 
-use super::chunks::{ChunkDecoder, Decoded};
+use super::chunks::ChunkDecoder;
+use super::decoded::Decoded;
 use super::source::{Connection, Connector, LinkError, OpenError, SerialConnector, Source};
 use super::{AcquisitionSettings, CaptureSink, Command, Event, LinkSnapshot, LinkState};
 use super::{PortSpec, TimedSample};
@@ -68,7 +69,7 @@ struct Worker {
     /// A sample arrived on the current connection (stop sending wake bytes).
     sample_seen: bool,
     /// What the current source took in and dropped (a UDP socket), as of its last read.
-    intake: Option<crate::acquisition::udp::IntakeStats>,
+    intake: Option<crate::acquisition::intake::IntakeStats>,
     /// Host → device bytes due (reused buffer).
     due: Vec<u8>,
 }

@@ -12,7 +12,8 @@ use anyhow::Context;
 
 use crate::acquisition::allow::AllowList;
 use crate::acquisition::boards::BoardReport;
-use crate::acquisition::udp::{IntakeStats, UdpConnector, parse_udp_addr};
+use crate::acquisition::intake::IntakeStats;
+use crate::acquisition::udp::{UdpConnector, parse_udp_addr};
 use crate::acquisition::{ChunkDecoder, Connector};
 use crate::protocol::frame::FrameDecoder;
 

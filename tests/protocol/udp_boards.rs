@@ -7,9 +7,9 @@
 //! boards are each handled and shown; a dongle's boards are kept out by the allow-list.
 
 use armcap::acquisition::ChunkDecoder;
+use armcap::acquisition::Decoded;
 use armcap::acquisition::allow::AllowList;
 use armcap::acquisition::boards::{BoardSettings, BoardState};
-use armcap::acquisition::chunks::Decoded;
 use armcap::config::Config;
 use armcap::engine::EngineOptions;
 use armcap::engine::harness_udp::{UdpHarness, board_addr};

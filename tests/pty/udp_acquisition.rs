@@ -12,7 +12,8 @@ use std::time::{Duration, Instant};
 
 use armcap::acquisition::allow::AllowList;
 use armcap::acquisition::boards::BoardsReport;
-use armcap::acquisition::udp::{IntakeStats, UdpConnector};
+use armcap::acquisition::intake::IntakeStats;
+use armcap::acquisition::udp::UdpConnector;
 use armcap::acquisition::{
     self, AcquisitionHandle, AcquisitionSettings, Command, Event, LinkState,
 };

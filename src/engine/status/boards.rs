@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::{round1_opt, round2, round2_opt, round6_opt};
 use crate::acquisition::boards::{BoardReport, BoardsReport};
-use crate::acquisition::udp::IntakeStats;
+use crate::acquisition::intake::IntakeStats;
 use crate::protocol::frame::{BoardLink, BoardStatus, ForwardVia};
 
 /// One board.
