@@ -25,6 +25,7 @@ pub mod heading;
 pub mod live;
 pub mod magcal;
 pub mod offline;
+mod rate;
 mod recorder;
 pub mod replay;
 pub mod sampler;
@@ -56,8 +57,6 @@ pub const MAX_HOLD_S: f64 = 0.25;
 /// A mapped sensor that has sent nothing this long after the source connected is reported
 /// absent, s (a board that resets on open needs a few seconds before it streams).
 pub const ABSENT_AFTER_S: f64 = 5.0;
-/// Samples per sensor used to estimate the output rate when nobody says what it is.
-const RATE_ESTIMATE_SAMPLES: usize = 50;
 
 /// A replayed session's recorded calibrations, followed as the playhead passes them.
 #[derive(Clone, Debug)]
@@ -474,37 +473,6 @@ impl Engine {
         }
     }
 
-    /// Set the grid once the rate is known: the device's HELLO, else the sample times.
-    fn estimate_rate(&mut self, sensor_id: u8, t_s: f64) {
-        let nominal = self
-            .pipeline
-            .sensors()
-            .map(|(id, _)| self.nominal_rate_hz(id))
-            .fold(0.0_f64, f64::max);
-        let rate = if nominal > 0.0 {
-            Some(nominal.clamp(sampler::MIN_RATE_HZ, sampler::MAX_RATE_HZ))
-        } else {
-            self.rate_samples.push((sensor_id, t_s));
-            let per = self
-                .rate_samples
-                .iter()
-                .filter(|(i, _)| *i == sensor_id)
-                .count();
-            (per >= RATE_ESTIMATE_SAMPLES)
-                .then(|| median_rate_hz(&self.rate_samples))
-                .flatten()
-                .map(|r| r.clamp(sampler::MIN_RATE_HZ, sampler::MAX_RATE_HZ))
-        };
-        if let Some(rate_hz) = rate {
-            log::info!("output frames at {rate_hz:.1} Hz");
-            self.sampler = Some(Sampler::new(Sampling::Grid { rate_hz }));
-            for s in &mut self.sinks {
-                s.rate_known(rate_hz);
-            }
-            self.rate_samples.clear();
-        }
-    }
-
     /// One output frame at `t_s` from the current (held) state, if every sensor of the body is
     /// fresh.
     fn emit_frame(&mut self, t_s: f64) {
@@ -804,21 +772,4 @@ fn request_name(r: CalibrationRequest) -> &'static str {
         CalibrationRequest::Undo => "undo",
         CalibrationRequest::Magnetometer => "magnetometer calibration started",
     }
-}
-
-/// The reciprocal of the median interval between one sensor's consecutive samples, rounded to
-/// 0.1 Hz.
-fn median_rate_hz(samples: &[(u8, f64)]) -> Option<f64> {
-    let mut dts = Vec::new();
-    let mut last: std::collections::BTreeMap<u8, f64> = std::collections::BTreeMap::new();
-    for &(id, t) in samples {
-        if let Some(p) = last.insert(id, t)
-            && t > p
-        {
-            dts.push(t - p);
-        }
-    }
-    dts.sort_by(f64::total_cmp);
-    let median = *dts.get(dts.len() / 2)?;
-    Some(((1.0 / median) * 10.0).round() / 10.0).filter(|r| r.is_finite() && *r > 0.0)
 }

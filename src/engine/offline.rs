@@ -432,7 +432,7 @@ pub fn estimate_rate_hz<'a>(samples: impl Iterator<Item = &'a TimedSample>) -> O
     let pairs: Vec<(u8, f64)> = samples
         .map(|s| (s.sample.sensor_id, s.host_time_s))
         .collect();
-    super::median_rate_hz(&pairs)
+    super::rate::median_rate_hz(&pairs)
         .map(|r| r.clamp(super::sampler::MIN_RATE_HZ, super::sampler::MAX_RATE_HZ))
 }
 
