@@ -222,38 +222,55 @@ fn send_junk(s: &UdpSocket, to: SocketAddrV4, n: u64) -> Junk {
     j
 }
 
-#[test]
-fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
-    let (good, good_at) = socket();
-    let (junk, junk_at) = socket();
-    let (valid, valid_at) = socket();
-    let (neighbour, neighbour_at) = socket();
-    let allow: Vec<String> = [good_at, junk_at, valid_at]
-        .iter()
-        .map(ToString::to_string)
-        .collect();
-    let queue = 32;
-    let mut m = Monitor::start(&allow, queue);
-    let to = m.addr();
-    // The board streams for 3 s in real time on its own thread.
-    let stream = board_datagrams(0, 3.0);
-    let good_frames: u64 = stream.iter().map(|d| frames_in(&d.bytes)).sum();
-    let board = std::thread::spawn(move || {
+/// The four senders of the flood test: the board, the junk sender, the valid flood (all three
+/// allowed) and the refused neighbour.
+struct Senders {
+    good: (UdpSocket, SocketAddrV4),
+    junk: (UdpSocket, SocketAddrV4),
+    valid: (UdpSocket, SocketAddrV4),
+    neighbour: (UdpSocket, SocketAddrV4),
+}
+
+impl Senders {
+    fn new() -> Senders {
+        Senders {
+            good: socket(),
+            junk: socket(),
+            valid: socket(),
+            neighbour: socket(),
+        }
+    }
+
+    /// The allow-list: everyone but the neighbour.
+    fn allowed(&self) -> Vec<String> {
+        [self.good.1, self.junk.1, self.valid.1]
+            .iter()
+            .map(ToString::to_string)
+            .collect()
+    }
+}
+
+/// Send `stream` from `from` to `to` in real time on its own thread; gives the socket back.
+fn stream_in_real_time(
+    from: UdpSocket,
+    stream: Vec<Datagram>,
+    to: SocketAddrV4,
+) -> std::thread::JoinHandle<UdpSocket> {
+    std::thread::spawn(move || {
         let start = Instant::now();
         for d in &stream {
             let due = Duration::from_secs_f64(d.at_s);
             std::thread::sleep(due.saturating_sub(start.elapsed()));
-            let _ = good.send_to(&d.bytes, to);
+            let _ = from.send_to(&d.bytes, to);
         }
-        good
-    });
-    // The floods start once the board is in (a board's first frames give the baseline its
-    // loss is counted from).
-    m.until("the board's first frames", |m| {
-        m.samples.iter().any(|s| s.sample.sensor_id == 0)
-    });
-    // The neighbour: 10 000 datagrams/s of valid frames, paced in 10 ms batches.
-    let flood = std::thread::spawn(move || {
+        from
+    })
+}
+
+/// The neighbour: [`FLOOD_PER_S`] datagrams/s of valid frames for [`FLOOD_S`], paced in 10 ms
+/// batches on its own thread; gives how many it sent and how long that took.
+fn flood(neighbour: UdpSocket, to: SocketAddrV4) -> std::thread::JoinHandle<(u64, Duration)> {
+    std::thread::spawn(move || {
         let (start, mut sent) = (Instant::now(), 0u64);
         let total = (FLOOD_PER_S as f64 * FLOOD_S) as u64;
         let frame = sample_frame(0, 1);
@@ -266,9 +283,11 @@ fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
             std::thread::sleep(Duration::from_millis(10));
         }
         (sent, start.elapsed())
-    });
-    let junk_sent = send_junk(&junk, to, 3000);
-    // An allowed sender flooding valid frames at 20 000/s for 1 s: over its frame budget.
+    })
+}
+
+/// An allowed sender flooding valid frames at 20 000/s for 1 s: over its frame budget.
+fn flood_valid_frames(valid: &UdpSocket, to: SocketAddrV4) {
     let start = Instant::now();
     for k in 0..20_000u16 {
         let _ = valid.send_to(&sample_frame(9, k), to);
@@ -277,9 +296,12 @@ fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
             std::thread::sleep(due.saturating_sub(start.elapsed()));
         }
     }
-    let (flood_sent, flood_took) = flood.join().expect("flood");
-    let good = board.join().expect("board");
-    // One more datagram once all is quiet: the board is not stalled, and any loss shows.
+}
+
+/// One more datagram of the board once all is quiet, sent until the board's frames plus its
+/// lost ones are every frame it numbered: the board is not stalled, and any loss shows.
+fn send_last_until_accounted(m: &mut Monitor, good: &UdpSocket, name: &str) {
+    let to = m.addr();
     let last = board_datagrams(0, 3.2).pop().expect("datagram");
     // Every frame the board numbered up to its last one (the same simulated board, run on).
     let numbered = last
@@ -289,7 +311,6 @@ fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
         .map(|f| u64::from(f.link_seq) + 1)
         .max()
         .expect("frames");
-    let name = good_at.to_string();
     let arrived = |m: &Monitor| {
         m.boards
             .as_ref()
@@ -298,7 +319,7 @@ fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
     };
     // Sent until it is in (a full queue may drop one; again, it is a duplicate, not a frame).
     let deadline = Instant::now() + WAIT;
-    while !arrived(&m) {
+    while !arrived(m) {
         assert!(
             Instant::now() < deadline,
             "the board's last datagram: {:?}",
@@ -307,18 +328,92 @@ fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
         let _ = good.send_to(&last.bytes, to);
         m.take_for(Duration::from_millis(100));
     }
-    m.until("every datagram counted", |m| {
-        let i = m.intake();
-        let counted = i.accepted
-            + i.not_allowed
-            + i.oversized
-            + i.empty
-            + i.malformed
-            + i.rate_limited
-            + i.queue_full
-            + i.too_many_senders;
-        counted == i.datagrams
+}
+
+/// Every datagram the intake received is in exactly one of its outcome counters.
+fn all_counted(i: &IntakeStats) -> bool {
+    let counted = i.accepted
+        + i.not_allowed
+        + i.oversized
+        + i.empty
+        + i.malformed
+        + i.rate_limited
+        + i.queue_full
+        + i.too_many_senders;
+    counted == i.datagrams
+}
+
+/// The neighbour, the junk and the valid flood each landed in their counters; the queue held
+/// no more than `queue`.
+fn assert_intake(i: &IntakeStats, flood_sent: u64, junk: &Junk, neighbour: &str, queue: usize) {
+    assert!(i.not_allowed > flood_sent * 8 / 10, "the neighbour: {i:?}");
+    assert!(
+        i.rejected.iter().any(|r| r == neighbour),
+        "named: {:?}",
+        i.rejected
+    );
+    assert_eq!(i.empty, junk.empty, "{i:?}");
+    assert_eq!(i.oversized, junk.oversized, "{i:?}");
+    assert!(i.malformed >= junk.malformed, "{i:?} {junk:?}");
+    assert!(i.truncated >= junk.accepted_truncated, "{i:?}");
+    assert!(
+        i.rate_limited > 0,
+        "the valid flood went over its budget: {i:?}"
+    );
+    assert!(i.queue_max <= queue as u64, "bounded queue: {i:?}");
+}
+
+/// The board `name` streamed through the flood (more than half of its `good_frames`), and only
+/// its sensor 0 and the allowed senders' ids came through.
+fn assert_the_board_streamed_on(m: &Monitor, name: &str, good_frames: u64) {
+    let report = m.boards.clone().expect("boards");
+    assert!(report.boards.len() <= 3, "{:?}", report.boards);
+    let b = report
+        .boards
+        .iter()
+        .find(|b| b.name == name)
+        .expect("the board");
+    println!("the board: {b:?}");
+    assert!(
+        b.frames > good_frames / 2,
+        "it streamed through the flood: {b:?}"
+    );
+    // The neighbour's sensor-0 frames never did (the board's sequence is the only one).
+    assert!(
+        m.samples
+            .iter()
+            .all(|s| [0, 4, 9].contains(&s.sample.sensor_id))
+    );
+}
+
+#[test]
+fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
+    let senders = Senders::new();
+    let queue = 32;
+    let mut m = Monitor::start(&senders.allowed(), queue);
+    let to = m.addr();
+    let Senders {
+        good: (good, good_at),
+        junk: (junk, _),
+        valid: (valid, _),
+        neighbour: (neighbour, neighbour_at),
+    } = senders;
+    // The board streams for 3 s in real time on its own thread.
+    let stream = board_datagrams(0, 3.0);
+    let good_frames: u64 = stream.iter().map(|d| frames_in(&d.bytes)).sum();
+    let board = stream_in_real_time(good, stream, to);
+    // The floods start once the board is in (a board's first frames give the baseline its
+    // loss is counted from).
+    m.until("the board's first frames", |m| {
+        m.samples.iter().any(|s| s.sample.sensor_id == 0)
     });
+    let flood = flood(neighbour, to);
+    let junk_sent = send_junk(&junk, to, 3000);
+    flood_valid_frames(&valid, to);
+    let (flood_sent, flood_took) = flood.join().expect("flood");
+    let good = board.join().expect("board");
+    send_last_until_accounted(&mut m, &good, &good_at.to_string());
+    m.until("every datagram counted", |m| all_counted(&m.intake()));
     let i = m.intake();
     println!(
         "flood: neighbour {flood_sent} datagrams in {:.2} s; kernel drops on the socket: {:?}; \
@@ -326,40 +421,8 @@ fn a_flood_and_junk_are_counted_and_dropped_and_the_board_streams_on() {
         flood_took.as_secs_f64(),
         kernel_drops(m.port)
     );
-    assert!(i.not_allowed > flood_sent * 8 / 10, "the neighbour: {i:?}");
-    assert!(
-        i.rejected.contains(&neighbour_at.to_string()),
-        "named: {:?}",
-        i.rejected
-    );
-    assert_eq!(i.empty, junk_sent.empty, "{i:?}");
-    assert_eq!(i.oversized, junk_sent.oversized, "{i:?}");
-    assert!(i.malformed >= junk_sent.malformed, "{i:?} {junk_sent:?}");
-    assert!(i.truncated >= junk_sent.accepted_truncated, "{i:?}");
-    assert!(
-        i.rate_limited > 0,
-        "the valid flood went over its budget: {i:?}"
-    );
-    assert!(i.queue_max <= queue as u64, "bounded queue: {i:?}");
-    let report = m.boards.clone().expect("boards");
-    assert!(report.boards.len() <= 3, "{:?}", report.boards);
-    let b = report
-        .boards
-        .iter()
-        .find(|b| b.name == good_at.to_string())
-        .expect("the board");
-    println!("the board: {b:?}");
-    assert!(
-        b.frames > good_frames / 2,
-        "it streamed through the flood: {b:?}"
-    );
-    // Only the board's sensor 0 and the allowed senders' ids came through; the neighbour's
-    // sensor-0 frames never did (the board's sequence is the only one).
-    assert!(
-        m.samples
-            .iter()
-            .all(|s| [0, 4, 9].contains(&s.sample.sensor_id))
-    );
+    assert_intake(&i, flood_sent, &junk_sent, &neighbour_at.to_string(), queue);
+    assert_the_board_streamed_on(&m, &good_at.to_string(), good_frames);
 }
 
 /// The kernel's drop count of the UDP socket on `port` (`/proc/net/udp`), for the report.
@@ -430,21 +493,11 @@ fn percentile(v: &[Duration], p: f64) -> Duration {
     v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
-/// Latency from a datagram's arrival to the output frame it completes, on loopback: five boards
-/// at 200 Hz (one SAMPLE per datagram, its `t_us` on the session clock) sent by this process,
-/// taken in by the real socket, queue, acquisition thread and decoder chain, then by the engine
-/// as the monitor takes events (block once, take what is queued). A frame for instant `t_k` is
-/// made just before the first sample later than `t_k` is applied, so "applied" is when the
-/// frame it completes exists. Prints median, p90, p99 and max. Not part of the default suite (a
-/// timing, on a shared machine):
-/// `cargo test --release --test pty udp_latency -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn udp_latency_from_datagram_to_output_frame() {
-    use armcap::config::Config;
-    use armcap::engine::{Engine, EngineOptions};
-    const SECONDS: f64 = 8.0;
-    let epoch = Instant::now();
+/// When each (sensor, sample number) was sent.
+type SentAt = std::sync::Arc<std::sync::Mutex<std::collections::HashMap<(u8, u16), Instant>>>;
+
+/// An acquisition thread on a UDP socket that takes everyone; its address.
+fn start_open(epoch: Instant) -> (AcquisitionHandle, Receiver<Event>, SocketAddrV4) {
     let conn = UdpConnector::new(
         "127.0.0.1:0".parse().expect("addr"),
         AllowList::default(),
@@ -454,7 +507,9 @@ fn udp_latency_from_datagram_to_output_frame() {
     s.epoch = epoch;
     let (tx, rx) = channel();
     let acq = acquisition::spawn(s, tx).expect("acquisition");
+    let deadline = Instant::now() + WAIT;
     let port = loop {
+        assert!(Instant::now() < deadline, "never connected");
         if let Ok(Event::Link(LinkState::Connected { path })) = rx.recv_timeout(WAIT) {
             break path
                 .rsplit(':')
@@ -463,38 +518,55 @@ fn udp_latency_from_datagram_to_output_frame() {
                 .expect("port");
         }
     };
-    let to = SocketAddrV4::new(std::net::Ipv4Addr::LOCALHOST, port);
-    let sent = std::sync::Arc::new(std::sync::Mutex::new(std::collections::HashMap::new()));
-    let sender = {
-        let sent = std::sync::Arc::clone(&sent);
-        std::thread::spawn(move || {
-            let socks: Vec<UdpSocket> = (0..5).map(|_| socket().0).collect();
-            let mut k = 0u32;
-            while k < (SECONDS * 200.0) as u32 {
-                let due = Duration::from_secs_f64(f64::from(k) / 200.0);
-                std::thread::sleep(due.saturating_sub(epoch.elapsed()));
-                for (b, s) in socks.iter().enumerate() {
-                    let f = RawSampleFrame {
-                        sensor_id: b as u8,
-                        sample_seq: k as u16,
-                        t_us: epoch.elapsed().as_micros() as u32,
-                        quat: Some([16384, 0, 0, 0]),
-                        ..RawSampleFrame::default()
-                    };
-                    let mut d = Vec::new();
-                    frame::encode_sample(k as u16, &f, &mut d);
-                    let at = Instant::now();
-                    if s.send_to(&d, to).is_ok() {
-                        sent.lock().expect("lock").insert((b as u8, k as u16), at);
-                    }
+    (
+        acq,
+        rx,
+        SocketAddrV4::new(std::net::Ipv4Addr::LOCALHOST, port),
+    )
+}
+
+/// Five boards at 200 Hz for `seconds`, one SAMPLE per datagram stamped on the session clock,
+/// sent from their own sockets on one thread; records when each was sent in `sent`.
+fn send_five_boards(
+    epoch: Instant,
+    to: SocketAddrV4,
+    seconds: f64,
+    sent: &SentAt,
+) -> std::thread::JoinHandle<()> {
+    let sent = std::sync::Arc::clone(sent);
+    std::thread::spawn(move || {
+        let socks: Vec<UdpSocket> = (0..5).map(|_| socket().0).collect();
+        let mut k = 0u32;
+        while k < (seconds * 200.0) as u32 {
+            let due = Duration::from_secs_f64(f64::from(k) / 200.0);
+            std::thread::sleep(due.saturating_sub(epoch.elapsed()));
+            for (b, s) in socks.iter().enumerate() {
+                let f = RawSampleFrame {
+                    sensor_id: b as u8,
+                    sample_seq: k as u16,
+                    t_us: epoch.elapsed().as_micros() as u32,
+                    quat: Some([16384, 0, 0, 0]),
+                    ..RawSampleFrame::default()
+                };
+                let mut d = Vec::new();
+                frame::encode_sample(k as u16, &f, &mut d);
+                let at = Instant::now();
+                if s.send_to(&d, to).is_ok() {
+                    sent.lock().expect("lock").insert((b as u8, k as u16), at);
                 }
-                k += 1;
             }
-        })
-    };
+            k += 1;
+        }
+    })
+}
+
+/// Feed an engine the events until `until` as the monitor does (block once, take what is
+/// queued, then a frame); the time from each sample's send to its having been applied.
+fn measure(rx: &Receiver<Event>, epoch: Instant, until: Instant, sent: &SentAt) -> Vec<Duration> {
+    use armcap::config::Config;
+    use armcap::engine::{Engine, EngineOptions};
     let mut engine = Engine::new(&Config::default(), EngineOptions::default());
     let mut lat = Vec::new();
-    let until = epoch + Duration::from_secs_f64(SECONDS + 0.5);
     while Instant::now() < until {
         let Ok(first) = rx.recv_timeout(Duration::from_millis(50)) else {
             continue;
@@ -514,6 +586,27 @@ fn udp_latency_from_datagram_to_output_frame() {
         }
         let _ = engine.on_frame(epoch.elapsed().as_secs_f64());
     }
+    lat
+}
+
+/// Latency from a datagram's arrival to the output frame it completes, on loopback: five boards
+/// at 200 Hz (one SAMPLE per datagram, its `t_us` on the session clock) sent by this process,
+/// taken in by the real socket, queue, acquisition thread and decoder chain, then by the engine
+/// as the monitor takes events (block once, take what is queued). A frame for instant `t_k` is
+/// made just before the first sample later than `t_k` is applied, so "applied" is when the
+/// frame it completes exists. Prints median, p90, p99 and max. Not part of the default suite (a
+/// timing, on a shared machine):
+/// `cargo test --release --test pty udp_latency -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn udp_latency_from_datagram_to_output_frame() {
+    const SECONDS: f64 = 8.0;
+    let epoch = Instant::now();
+    let (acq, rx, to) = start_open(epoch);
+    let sent = SentAt::default();
+    let sender = send_five_boards(epoch, to, SECONDS, &sent);
+    let until = epoch + Duration::from_secs_f64(SECONDS + 0.5);
+    let mut lat = measure(&rx, epoch, until, &sent);
     sender.join().expect("sender");
     acq.shutdown();
     lat.sort_unstable();

@@ -74,13 +74,19 @@ fn replay(s: &Session) -> Vec<OutputFrame> {
     e.take_frames()
 }
 
-fn check(mode: Mode) {
+/// The default configuration with every sensor in `mode` and a short calibration countdown.
+fn config(mode: Mode) -> Config {
     let mut cfg = Config::default();
     cfg.calibration.countdown_s = 1.0;
     for s in &mut cfg.sensors {
         s.fusion = mode;
     }
-    let boards = BoardsSettings {
+    cfg
+}
+
+/// A torso board and an arm board with skewed clocks on a lossy, jittery network.
+fn lossy_boards() -> BoardsSettings {
+    BoardsSettings {
         groups: vec![vec![0], vec![1, 2]],
         skew_ppm: vec![80.0, -60.0],
         net: NetFaults {
@@ -90,77 +96,113 @@ fn check(mode: Mode) {
             jitter_s: 0.003,
         },
         ..BoardsSettings::default()
-    };
+    }
+}
+
+/// What the live session gave: its frames, the truth at each, and when recording started.
+struct Live {
+    frames: Vec<OutputFrame>,
+    truth: Vec<(f64, [f64; 5])>,
+    start_s: f64,
+}
+
+/// Calibrate over UDP, then record [`RECORD_S`] into `dir`; the live frames of the recording.
+fn record_live(cfg: &Config, dir: &std::path::Path) -> Live {
     let opts = EngineOptions {
         collect_frames: true,
         can_record: true,
         source_label: "udp://127.0.0.1:47800".into(),
         ..EngineOptions::default()
     };
-    let tmp = tempfile::tempdir().expect("tmp");
-    let dir = tmp.path().join("s");
-    let mut h = UdpHarness::new(&cfg, opts, &boards);
+    let mut h = UdpHarness::new(cfg, opts, &lossy_boards());
     h.run_until(2.0, STEP_S);
     let done = h.calibrate(STEP_S).expect("calibrated over UDP");
     h.run_until(done + 3.3, STEP_S);
     let fx = h.command(EngineCommand::RecordStart {
-        dir: Some(dir.clone()),
+        dir: Some(dir.to_path_buf()),
     });
     assert!(matches!(fx.reply, Some(Ok(_))), "{:?}", fx.reply);
     h.engine.take_frames();
-    let start = h.now_s;
-    h.run_until(start + RECORD_S, STEP_S);
-    let live = h.engine.take_frames();
-    let truth: Vec<(f64, [f64; 5])> = live
+    let start_s = h.now_s;
+    h.run_until(start_s + RECORD_S, STEP_S);
+    let frames = h.engine.take_frames();
+    let truth = frames
         .iter()
         .map(|f| (f.t_s, h.boards.sim().truth_at(f.t_s).angles.values()))
         .collect();
     let fx = h.command(EngineCommand::RecordStop);
     assert!(matches!(fx.reply, Some(Ok(_))), "{:?}", fx.reply);
-    let session = Session::open(&dir).expect("session");
+    Live {
+        frames,
+        truth,
+        start_s,
+    }
+}
+
+/// The session exported causally (as the live engine ran).
+fn export_causal(session: &Session) -> Vec<OutputFrame> {
     let (scfg, _) = session_config(&session.meta, &ExportOptions::default()).expect("meta");
     let causal = OfflineOptions {
         causal: true,
         ..OfflineOptions::default()
     };
-    let export = run_session(&session, &scfg, &causal)
-        .expect("export")
-        .frames;
-    let replayed = replay(&session);
-    let n = live.len();
-    assert!(n as f64 > RECORD_S * 90.0, "{mode}: {n} live frames");
+    run_session(session, &scfg, &causal).expect("export").frames
+}
+
+/// Live agrees with `other` within [`AGREE_DEG`], and within [`SETTLED_DEG`] once the clock
+/// fit's window has passed.
+fn assert_agrees(mode: Mode, live: &Live, name: &str, other: &[OutputFrame]) {
+    let n = live.frames.len();
     // Once the clock fit's window has passed, the recording's fit is the live one: what is left
     // is the serial path's own small difference (the heading correction's seeded state).
     let settled: Vec<OutputFrame> = live
+        .frames
         .iter()
-        .filter(|f| f.t_s > start + WINDOW_S + 1.0)
+        .filter(|f| f.t_s > live.start_s + WINDOW_S + 1.0)
         .cloned()
         .collect();
-    for (name, other) in [("export --causal", &export), ("replay", &replayed)] {
-        let (w, matched) = worst(&live, other);
-        let (after, _) = worst(&settled, other);
-        println!(
-            "{mode} over UDP: live vs {name}: worst {w:.3}° over {matched} frames, {after:.2e}° \
-             after the first {WINDOW_S} s"
-        );
-        assert!(
-            matched as f64 > n as f64 * 0.97,
-            "{mode} {name}: {matched}/{n}"
-        );
-        assert!(w < AGREE_DEG, "{mode}: live vs {name} {w:.2}°");
-        assert!(
-            after < SETTLED_DEG,
-            "{mode}: live vs {name} {after:.2e}° once settled"
-        );
-    }
+    let (w, matched) = worst(&live.frames, other);
+    let (after, _) = worst(&settled, other);
+    println!(
+        "{mode} over UDP: live vs {name}: worst {w:.3}° over {matched} frames, {after:.2e}° \
+         after the first {WINDOW_S} s"
+    );
+    assert!(
+        matched as f64 > n as f64 * 0.97,
+        "{mode} {name}: {matched}/{n}"
+    );
+    assert!(w < AGREE_DEG, "{mode}: live vs {name} {w:.2}°");
+    assert!(
+        after < SETTLED_DEG,
+        "{mode}: live vs {name} {after:.2e}° once settled"
+    );
+}
+
+/// Live elevation and elbow flexion follow the subject's truth within [`TRUTH_DEG`].
+fn assert_follows_truth(mode: Mode, live: &Live) {
     let mut off = 0.0_f64;
-    for (f, (_, tr)) in live.iter().zip(&truth) {
+    for (f, (_, tr)) in live.frames.iter().zip(&live.truth) {
         if let Some([e, el]) = core(f) {
             off = off.max((e - tr[1]).abs().max((el - tr[3]).abs()));
         }
     }
     println!("{mode} over UDP: live vs truth: elevation/elbow {off:.3}°");
     assert!(off < TRUTH_DEG, "{mode}: {off:.2}° off the truth");
+}
+
+fn check(mode: Mode) {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    let live = record_live(&config(mode), &dir);
+    let session = Session::open(&dir).expect("session");
+    let export = export_causal(&session);
+    let replayed = replay(&session);
+    let n = live.frames.len();
+    assert!(n as f64 > RECORD_S * 90.0, "{mode}: {n} live frames");
+    for (name, other) in [("export --causal", &export), ("replay", &replayed)] {
+        assert_agrees(mode, &live, name, other);
+    }
+    assert_follows_truth(mode, &live);
 }
 
 #[test]
