@@ -128,6 +128,8 @@ pub(crate) struct Outbox {
     tx: SyncSender<Vec<u8>>,
     seq: Mutex<u16>,
     counters: Arc<Counters>,
+    /// The channel's bound.
+    capacity: u64,
 }
 
 impl Outbox {
@@ -141,6 +143,7 @@ impl Outbox {
             tx,
             seq: Mutex::new(0),
             counters,
+            capacity: capacity.max(1) as u64,
         };
         (Arc::new(o), rx)
     }
@@ -160,7 +163,10 @@ impl Outbox {
         let queued = c.queued.fetch_add(1, Ordering::Relaxed) + 1;
         match self.tx.try_send(out) {
             Ok(()) => {
-                c.queue_max.fetch_max(queued, Ordering::Relaxed);
+                // `queued` is counted down by the reader after it took an item, so for a moment
+                // it can count one the channel no longer holds: the channel's bound is the truth.
+                c.queue_max
+                    .fetch_max(queued.min(self.capacity), Ordering::Relaxed);
                 *seq = seq.wrapping_add(frames as u16);
                 bump(&c.frames, u64::from(frames));
                 Pushed::Queued(frames)
