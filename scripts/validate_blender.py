@@ -12,7 +12,14 @@ scene FPS and duration) and checks:
 - the subject faces -Y (Blender's Front view looks at its front) in the T-pose;
 - the importer reads the channels `Zrotation Xrotation Yrotation` as Blender Euler order YXZ.
 
-Usage: validate_blender.py [--armcap PATH] [--session DIR] [--work DIR]
+With --arms both (a session of both arms, given with --session), every check covers both
+chains (`shoulder_r`, `elbow_r`, `shoulder_l`, `elbow_l` under one torso root) against the CSV's
+`right_` and `left_` columns; with --segments FILE (JSON: one `[t, [[w,x,y,z], ...]]` per
+calibrated frame, armcap's own world <- segment orientations, torso then each arm's upper arm
+and forearm) every bone's world rotation is also compared with armcap's.
+
+Usage: validate_blender.py [--armcap PATH] [--session DIR] [--work DIR] [--arms right|both]
+                           [--segments FILE]
 Prints one JSON object; exits 1 on a failed check, 77 when `bpy` cannot be imported.
 """
 
@@ -35,6 +42,9 @@ REPO = pathlib.Path(__file__).resolve().parent.parent
 FROM_S = 1.0
 # Largest joint-position difference accepted, m (Blender stores positions as 32-bit floats).
 POSITION_LIMIT_M = 1e-4
+# Largest bone world-rotation difference accepted, degrees (the same 32-bit floats: 1e-4 m at
+# the end of a 0.3 m segment is 0.02 degrees).
+ROTATION_LIMIT_DEG = 0.02
 
 
 def run(cmd):
@@ -86,14 +96,63 @@ def import_bvh(path):
     return next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
 
 
-def joint_positions(arm):
-    """Neck, shoulder, elbow and wrist in world coordinates at the current frame."""
+def joint_positions(arm, suffix=None):
+    """Neck, shoulder, elbow and wrist in world coordinates at the current frame (of the arm
+    whose joints end in `suffix`, e.g. "_l"; else the one arm)."""
     mw = arm.matrix_world
     pb = arm.pose.bones
-    shoulder = next(b for b in pb if b.name.startswith("shoulder"))
-    elbow = next(b for b in pb if b.name.startswith("elbow"))
+    pick = lambda stem: next(b for b in pb if b.name.startswith(stem)
+                             and (suffix is None or b.name.endswith(suffix)))
+    shoulder, elbow = pick("shoulder"), pick("elbow")
     points = [pb["neck"].head, shoulder.head, elbow.head, elbow.tail]
     return [tuple(mw @ p) for p in points]
+
+
+def mat_mul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def transpose(a):
+    return [[a[j][i] for j in range(3)] for i in range(3)]
+
+
+def quat_matrix(q):
+    w, x, y, z = q
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+
+
+def rotation_deg(a, b):
+    """Angle of the rotation a · bᵀ, degrees."""
+    m = mat_mul(a, transpose(b))
+    c = max(-1.0, min(1.0, (m[0][0] + m[1][1] + m[2][2] - 1.0) / 2.0))
+    return math.degrees(math.acos(c))
+
+
+# armcap's body frame in Blender's (after Forward -X, Up Y): columns are armcap X, Y, Z.
+TO_BLENDER = [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+
+
+def bone_world_rotations(arm, names):
+    """Each named bone's world rotation from its rest pose (Blender frame), at this frame."""
+    out = []
+    for name in names:
+        pb = arm.pose.bones[name]
+        pose = (arm.matrix_world @ pb.matrix).to_3x3()
+        rest = (arm.matrix_world @ pb.bone.matrix_local).to_3x3()
+        d = pose @ rest.inverted()
+        out.append([[d[i][j] for j in range(3)] for i in range(3)])
+    return out
+
+
+def rotation_error(arm, segments, bones, n):
+    """Largest angle between Blender's bone world rotations at frame n and armcap's G."""
+    worst = 0.0
+    for got, q in zip(bone_world_rotations(arm, bones), segments[n - 1][1]):
+        want = mat_mul(mat_mul(TO_BLENDER, quat_matrix(q)), transpose(TO_BLENDER))
+        worst = max(worst, rotation_deg(got, want))
+    return worst
 
 
 def yxz_is_rz_rx_ry():
@@ -106,7 +165,13 @@ def yxz_is_rz_rx_ry():
     return max(abs(m[i][j] - ref[i][j]) for i in range(3) for j in range(3)) < 1e-6
 
 
-def check(files):
+# The BVH bones of armcap's segments (torso, then each arm's upper arm and forearm), in the
+# order of the --segments file; the neck carries no rotation of its own.
+BONES = {"right": ["torso", "shoulder_r", "elbow_r"],
+         "both": ["torso", "shoulder_r", "elbow_r", "shoulder_l", "elbow_l"]}
+
+
+def check(files, arms="right", segments=None):
     text = pathlib.Path(files["bvh"]).read_text()
     frame_time = float(text.split("Frame Time:")[1].split()[0])
     rate = 1.0 / frame_time
@@ -114,18 +179,29 @@ def check(files):
     scene = bpy.context.scene
     fps = scene.render.fps / scene.render.fps_base
     cols, rows = read_csv(files["csv"])
-    first = cols.index("neck_x")
+    chains = [("", None)] if arms == "right" else [("right_", "_r"), ("left_", "_l")]
     frames = int(text.split("Frames:")[1].split()[0])
-    worst = 0.0
+    if segments is not None:
+        segments = [s for s in segments if s[0] >= FROM_S - 1e-6]
+        if len(segments) != frames:
+            sys.exit(f"--segments holds {len(segments)} frames from {FROM_S} s, the BVH {frames}")
+    worst, worst_rot = 0.0, 0.0
     for n in range(1, frames + 1, 7):
         scene.frame_set(n)
         t = FROM_S + (n - 1) / rate
         row = at_time(rows, t)
-        want = [to_blender(row[first + 3 * j:first + 3 * j + 3]) for j in range(4)]
-        for got, ref in zip(joint_positions(arm), want):
-            worst = max(worst, math.dist(got, ref))
+        for prefix, suffix in chains:
+            first = cols.index(f"{prefix}neck_x")
+            want = [to_blender(row[first + 3 * j:first + 3 * j + 3]) for j in range(4)]
+            got = joint_positions(arm, suffix)
+            # With both arms the one neck is the right arm's: compare the left from its shoulder.
+            start = 1 if suffix == "_l" else 0
+            for g, ref in list(zip(got, want))[start:]:
+                worst = max(worst, math.dist(g, ref))
+        if segments is not None:
+            worst_rot = max(worst_rot, rotation_error(arm, segments, BONES[arms], n))
     scene.frame_set(1)  # the T-pose
-    neck, shoulder, _, _ = joint_positions(arm)
+    neck, shoulder, _, _ = joint_positions(arm, chains[0][1])
     up = (0.0, 0.0, 1.0)
     right = [s - n for s, n in zip(shoulder, neck)]
     facing = [up[1] * right[2] - up[2] * right[1], up[2] * right[0] - up[0] * right[2],
@@ -134,6 +210,8 @@ def check(files):
     facing = [f / norm for f in facing]
     orders = {b.rotation_mode for b in arm.pose.bones}
     return {
+        "arms": arms,
+        "bones": sorted(b.name for b in arm.pose.bones),
         "yxz_is_rz_rx_ry": yxz_is_rz_rx_ry(),
         "blender": bpy.app.version_string,
         "frame_time_s": frame_time,
@@ -143,6 +221,7 @@ def check(files):
         "frame_end": scene.frame_end,
         "frames": frames,
         "joint_max_m": worst,
+        "rotation_max_deg": worst_rot if segments is not None else None,
         "facing_t_pose": facing,
         "faces_minus_y": facing[1] < -0.99,
         "pose_bone_rotation_modes": sorted(orders),
@@ -155,7 +234,11 @@ def main():
                                                        str(REPO / "target/release/armcap")))
     ap.add_argument("--session", help="a recorded session (default: record 20 s of the simulator)")
     ap.add_argument("--work", help="keep the files here (default: a temporary directory)")
+    ap.add_argument("--arms", choices=["right", "both"], default="right",
+                    help="the session's arms (both: give --session)")
+    ap.add_argument("--segments", help="armcap's segment orientations (JSON) to compare with")
     args = ap.parse_args()
+    segments = json.loads(pathlib.Path(args.segments).read_text()) if args.segments else None
     with tempfile.TemporaryDirectory() as tmp:
         work = pathlib.Path(args.work or tmp)
         work.mkdir(parents=True, exist_ok=True)
@@ -167,8 +250,12 @@ def main():
         ok = True
         # The session's own rate, and 120 Hz, whose frame time has no short decimal.
         for rate in (None, 120):
-            result = check(export(args.armcap, session, work, rate))
+            # armcap's orientations are those of the session's own grid.
+            seg = segments if rate is None else None
+            result = check(export(args.armcap, session, work, rate), args.arms, seg)
             print(json.dumps(result), flush=True)
+            rot = result["rotation_max_deg"]
+            ok &= rot is None or rot <= ROTATION_LIMIT_DEG
             ok &= (result["fps_exact"] and result["faces_minus_y"]
                    and result["joint_max_m"] <= POSITION_LIMIT_M
                    and result["frame_end"] >= result["frames"]

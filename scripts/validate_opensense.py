@@ -10,8 +10,14 @@ over the whole file. It compares OpenSense's elbow flexion and shoulder elevatio
 CSV, and loads armcap's MOT onto the model to compare the model's wrist marker with the CSV's
 wrist position.
 
+With --session DIR --arms both (a recorded session of both arms, T-pose at 1 s and N-pose at
+4 s), it exports that session instead of recording one: the five-IMU orientation file, the
+two-armed model and both sides' coordinates, and compares each side (the model's `_r` and `_l`
+markers) with the CSV's `right_` and `left_` columns.
+
 Usage: validate_opensense.py [--armcap PATH] [--work DIR] [--duration S] [--limit-deg X]
                              [--runs independent:right,shared:right,independent:left]
+                             [--session DIR --arms both]
 Prints one JSON object per run and exits 1 when an RMS difference exceeds the limit.
 Exit code 77 when `opensim` cannot be imported (the caller skips).
 """
@@ -108,13 +114,18 @@ def record_and_export(armcap, work, run_name, duration, base_config):
     session = work / tag
     run([armcap, "record", "--config", cfg, "--port", "sim", "--duration", str(duration),
          "-o", session])
+    return export_all(armcap, work, tag, session, mode), torso_forward_axis(cfg_text)
+
+
+def export_all(armcap, work, tag, session, mode):
+    """CSV, STO, OSIM and MOT of `session`, calibrated at the script's pose times."""
     flags = ["--calibrate", f"tpose@{TPOSE_S}", "--calibrate", f"npose@{NPOSE_S}",
              "--heading", mode]
     out = {}
     for fmt in ["csv", "sto", "osim", "mot"]:
         out[fmt] = work / f"{tag}.{fmt}"
         run([armcap, "export", session, "--format", fmt, "-o", out[fmt], *flags])
-    return out, torso_forward_axis(cfg_text)
+    return out
 
 
 def opensense(files, work, mode, heading_axis):
@@ -161,12 +172,13 @@ def vec(v):
     return [v.get(0), v.get(1), v.get(2)]
 
 
-def pose_angles(model, state):
+def pose_angles(model, state, suffix=""):
     """Shoulder elevation and elbow flexion of the model's current pose, as armcap defines them
     (docs/CONVENTIONS.md): the humerus against the torso's downward axis, and the angle between
     upper arm and forearm, from the joint-centre markers and the torso body's frame."""
     markers = model.getMarkerSet()
-    p = {m: vec(markers.get(m).getLocationInGround(state)) for m in ("shoulder", "elbow", "wrist")}
+    p = {m: vec(markers.get(m + suffix).getLocationInGround(state))
+         for m in ("shoulder", "elbow", "wrist")}
     torso = model.getBodySet().get("torso")
     down = vec(torso.expressVectorInGround(state, osim.Vec3(0, -1, 0)))
     upper = [e - s for e, s in zip(p["elbow"], p["shoulder"])]
@@ -181,19 +193,21 @@ def drive(model, state, names, row):
     model.realizePosition(state)
 
 
-def compare_ik(ik_mot, calibrated, csv_path):
+def compare_ik(ik_mot, calibrated, csv_path, side=None):
     """OpenSense's pose against armcap's CSV: elevation and elbow flexion of the IK pose (from
-    the model's geometry), and the IK elbow coordinate itself (the hinge)."""
+    the model's geometry), and the IK elbow coordinate itself (the hinge). `side` ("right",
+    "left") picks one arm of a two-armed model and the CSV's columns of that side."""
     model = osim.Model(str(calibrated))
     state = model.initSystem()
     ccols, crow = read_csv(csv_path)
     icols, irows = read_mot(ik_mot)
-    ce, cf = ccols.index("shoulder_elevation"), ccols.index("elbow_flexion")
-    hinge = icols.index("elbow_flexion")
+    prefix, suffix = (f"{side}_", f"_{side[0]}") if side else ("", "")
+    ce, cf = ccols.index(f"{prefix}shoulder_elevation"), ccols.index(f"{prefix}elbow_flexion")
+    hinge = icols.index(f"elbow_flexion{suffix}")
     d = {"shoulder_elevation": [], "elbow_flexion": [], "elbow_flexion_coordinate": []}
     for r in irows:
         drive(model, state, icols[1:], r[1:])
-        elevation, elbow = pose_angles(model, state)
+        elevation, elbow = pose_angles(model, state, suffix)
         c = at_time(crow, r[0])
         d["shoulder_elevation"].append(elevation - c[ce])
         d["elbow_flexion"].append(elbow - c[cf])
@@ -202,7 +216,7 @@ def compare_ik(ik_mot, calibrated, csv_path):
             for k, v in d.items()}
 
 
-def mot_onto_model(files, csv_path, step=25):
+def mot_onto_model(files, csv_path, step=25, side=None):
     """Drive the uncalibrated model with armcap's MOT: wrist marker vs the CSV's wrist."""
     model = osim.Model(str(files["osim"]))
     state = model.initSystem()
@@ -213,16 +227,42 @@ def mot_onto_model(files, csv_path, step=25):
     if missing:
         sys.exit(f"MOT columns not in the model: {missing}")
     ccols, crow = read_csv(csv_path)
+    prefix, suffix = (f"{side}_", f"_{side[0]}") if side else ("", "")
     worst = {"elbow": 0.0, "wrist": 0.0}
     for r in rows[::step]:
         drive(model, state, cols[1:], r[1:])
         for joint in worst:
-            p = model.getMarkerSet().get(joint).getLocationInGround(state)
-            c = ccols.index(f"{joint}_x")
+            p = model.getMarkerSet().get(joint + suffix).getLocationInGround(state)
+            c = ccols.index(f"{prefix}{joint}_x")
             ref = at_time(crow, r[0])[c:c + 3]
             worst[joint] = max(worst[joint], math.dist([p.get(0), p.get(1), p.get(2)], ref))
     return {"elbow_max_m": worst["elbow"], "wrist_max_m": worst["wrist"],
             "frames": len(rows[::step])}
+
+
+def verdict(result, limit_deg):
+    """True when a result passes (see main)."""
+    cmp = result["opensense_vs_csv"]
+    worst = max(cmp[k]["rms_deg"] for k in ("shoulder_elevation", "elbow_flexion"))
+    # The elbow marker depends on the shoulder only (exact); the wrist also on the hinge,
+    # which drops the measured carrying angle (≈1° × L4 ≈ 4 mm).
+    return (worst <= limit_deg and result["mot_on_model"]["elbow_max_m"] <= 1e-5
+            and result["mot_on_model"]["wrist_max_m"] <= WRIST_LIMIT_M)
+
+
+def both_arms(args, work):
+    """Export the given two-armed session; one result per side. True when both pass."""
+    files = export_all(args.armcap, work, "both", args.session, "independent")
+    ik_mot, calibrated, span = opensense(files, work, "both", "+z")
+    ok = True
+    for side in ("right", "left"):
+        result = {"mode": "independent", "side": side, "arms": "both", "time_range_s": span,
+                  "base_heading_axis": "+z",
+                  "opensense_vs_csv": compare_ik(ik_mot, calibrated, files["csv"], side),
+                  "mot_on_model": mot_onto_model(files, files["csv"], side=side)}
+        print(json.dumps(result), flush=True)
+        ok &= verdict(result, args.limit_deg)
+    return ok
 
 
 def main():
@@ -234,11 +274,17 @@ def main():
     ap.add_argument("--limit-deg", type=float, default=2.0, help="largest RMS accepted")
     ap.add_argument("--runs", default="independent:right,shared:right,independent:left",
                     help="heading mode:side pairs")
+    ap.add_argument("--session", help="a recorded session to export instead of recording")
+    ap.add_argument("--arms", choices=["both"], help="the --session's arms")
     args = ap.parse_args()
     base_config = (REPO / "config.toml").read_text()
     with tempfile.TemporaryDirectory() as tmp:
         work = pathlib.Path(args.work or tmp)
         work.mkdir(parents=True, exist_ok=True)
+        if args.session:
+            if args.arms != "both":
+                sys.exit("--session is for a session of both arms: give --arms both")
+            sys.exit(0 if both_arms(args, work) else 1)
         failed = False
         for run_name in args.runs.split(","):
             files, axis = record_and_export(args.armcap, work, run_name, args.duration,
@@ -250,13 +296,7 @@ def main():
                       "opensense_vs_csv": compare_ik(ik_mot, calibrated, files["csv"]),
                       "mot_on_model": mot_onto_model(files, files["csv"])}
             print(json.dumps(result), flush=True)
-            cmp = result["opensense_vs_csv"]
-            worst = max(cmp[k]["rms_deg"] for k in ("shoulder_elevation", "elbow_flexion"))
-            failed |= not worst <= args.limit_deg
-            # The elbow marker depends on the shoulder only (exact); the wrist also on the hinge,
-            # which drops the measured carrying angle (≈1° × L4 ≈ 4 mm).
-            failed |= not result["mot_on_model"]["elbow_max_m"] <= 1e-5
-            failed |= not result["mot_on_model"]["wrist_max_m"] <= WRIST_LIMIT_M
+            failed |= not verdict(result, args.limit_deg)
         sys.exit(1 if failed else 0)
 
 

@@ -32,7 +32,7 @@ pub enum Command {
     Fuse(commands::fuse::FuseArgs),
     /// Record a session headless.
     Record(commands::record::RecordArgs),
-    /// Export a recorded session (csv, bvh, sto, mot, osim).
+    /// Export a recorded session (csv, bvh, sto, mot, osim, rom).
     Export(commands::export::ExportArgs),
     /// Run the simulated subject, e.g. on a pseudo-terminal (--pty).
     Simulate(commands::simulate::SimulateArgs),

@@ -4,7 +4,8 @@
 //! [`writer`] runs the writer on its own thread behind a bounded queue so acquisition never
 //! waits for the disk, [`offline`] re-solves calibrations from pose times, and [`csv`],
 //! [`bvh`], [`sto`], [`mot`] turn the engine's output frames into the files of spreadsheets and
-//! the motion-capture and biomechanics tools, with [`osim`] the OpenSim model those files fit.
+//! the motion-capture and biomechanics tools, with [`osim`] the OpenSim model those files fit;
+//! [`rom`] sums a session up as each angle's range of motion.
 //! [`osc`] streams live values out over UDP. Replay and export drive the session engine
 //! ([`crate::engine`]).
 //!
@@ -18,6 +19,7 @@ pub mod mot;
 pub mod offline;
 pub mod osc;
 pub mod osim;
+pub mod rom;
 pub mod session;
 pub mod sto;
 pub mod writer;

@@ -1,5 +1,5 @@
-//! `armcap export`: a recorded session as CSV, BVH, OpenSense STO, OpenSim MOT or an OpenSim
-//! model of the subject's arm.
+//! `armcap export`: a recorded session as CSV, BVH, OpenSense STO, OpenSim MOT, an OpenSim
+//! model of the subject's arms or a range-of-motion summary.
 //!
 //! Owns the command's flags and the output file: written to a temporary name beside the target
 //! and renamed into place, so a failed export never leaves a file that looks complete. Must not
@@ -31,6 +31,9 @@ pub enum FormatArg {
     Mot,
     /// OpenSim model of the subject's arm (bodies named as the STO columns, T-pose default).
     Osim,
+    /// Range of motion: each angle's min, max and range per side, over the session and per
+    /// marker interval (CSV; docs/FORMATS.md).
+    Rom,
 }
 
 /// Flags of `armcap export`.
@@ -125,6 +128,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         FormatArg::Sto => Format::Sto,
         FormatArg::Mot => Format::Mot,
         FormatArg::Osim => Format::Osim,
+        FormatArg::Rom => Format::Rom,
     };
     if let Some(r) = args.rate.filter(|r| !(r.is_finite() && *r > 0.0)) {
         anyhow::bail!("--rate {r}: expected a positive number of Hz");

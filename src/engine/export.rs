@@ -14,10 +14,10 @@ use crate::config::Config;
 use crate::fusion::Mode;
 use crate::kinematics::{Side, quat_to_wxyz};
 use crate::recording::RecordingError;
-use crate::recording::bvh::{BvhBody, write_bvh};
+use crate::recording::bvh::{BvhBody, write_bvh_body};
 use crate::recording::mot::write_mot;
 use crate::recording::session::{Session, SessionMeta};
-use crate::recording::sto::write_sto;
+use crate::recording::sto::{BodyStoRow, body_imu_names, write_sto_body};
 
 /// Frame rate written into BVH/STO headers when a run had no grid (too few samples), Hz.
 pub const FALLBACK_RATE_HZ: f64 = 100.0;
@@ -35,12 +35,15 @@ pub enum Format {
     Mot,
     /// OpenSim model of the subject's arm ([`crate::recording::osim`]).
     Osim,
+    /// Range-of-motion summary of every angle, per side, over the session and per marker
+    /// interval ([`crate::recording::rom`]), from every sample instant.
+    Rom,
 }
 
 impl Format {
     /// True for the formats computed from calibrated joint angles.
     pub fn needs_calibration(self) -> bool {
-        matches!(self, Format::Csv | Format::Bvh | Format::Mot)
+        matches!(self, Format::Csv | Format::Bvh | Format::Mot | Format::Rom)
     }
 }
 
@@ -263,8 +266,7 @@ pub fn export_session(
     let mut out = String::new();
     if format == Format::Osim {
         let (cfg, notes) = session_config(&session.meta, opts)?;
-        one_arm(&cfg, format)?;
-        crate::recording::osim::write_osim(&mut out, &cfg.body_model());
+        crate::recording::osim::write_osim_body(&mut out, &cfg.body());
         return Ok((out, notes));
     }
     let (cfg, run) = run(session, opts)?;
@@ -276,14 +278,12 @@ pub fn export_session(
                 .to_string(),
         ));
     }
-    let model = cfg.body_model();
+    let body = cfg.body();
     let rate = run.rate_hz.unwrap_or(FALLBACK_RATE_HZ);
-    if format != Format::Csv {
-        one_arm(&cfg, format)?;
-    }
     if format == Format::Sto {
         let rows = sto_rows(&run, &cfg, opts)?;
-        write_sto(&mut out, rate, model.side, &rows);
+        let names = body_imu_names(body.kind().sides());
+        write_sto_body(&mut out, rate, &names, &rows);
         return Ok((out, run.notes));
     }
     let from = opts.from_t_s.unwrap_or(f64::NEG_INFINITY) - super::sampler::INSTANT_EPS_S;
@@ -292,18 +292,43 @@ pub fn export_session(
         .iter()
         .filter(|f| f.calibrated() && f.t_s >= from)
         .collect();
-    write_frames(&mut out, format, &calibrated, &model, rate)?;
+    if format == Format::Rom {
+        let markers = session_markers(session)?;
+        crate::recording::rom::write_rom(&mut out, &rom_rows(&calibrated), &markers);
+        return Ok((out, run.notes));
+    }
+    write_frames(&mut out, format, &calibrated, &body, rate)?;
     Ok((out, run.notes))
 }
 
-/// Refuse `format` for a body with both arms until its writer carries both.
-fn one_arm(cfg: &Config, format: Format) -> Result<(), RecordingError> {
-    if cfg.body.arms() == crate::kinematics::Arms::Both {
-        return Err(RecordingError::Unsupported(format!(
-            "{format:?} export of both arms is not written yet: export --format csv carries              both, or export one arm with --side right / --side left"
-        )));
-    }
-    Ok(())
+/// The session's markers, (session time, label), in time order.
+fn session_markers(session: &Session) -> Result<Vec<(f64, String)>, RecordingError> {
+    use crate::recording::session::SessionEvent;
+    let mut m: Vec<(f64, String)> = session
+        .events()?
+        .into_iter()
+        .filter_map(|e| match e.event {
+            SessionEvent::Marker { label } => Some((e.t, label)),
+            _ => None,
+        })
+        .collect();
+    m.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(m)
+}
+
+/// Every calibrated frame's joint angles, per arm, for the ROM summary.
+fn rom_rows(frames: &[&OutputFrame]) -> Vec<crate::recording::rom::RomFrame> {
+    frames
+        .iter()
+        .map(|f| crate::recording::rom::RomFrame {
+            t_s: f.t_s,
+            arms: f
+                .arms
+                .iter()
+                .filter_map(|a| Some((a.side, a.output?.angles)))
+                .collect(),
+        })
+        .collect()
 }
 
 /// Write the joint-angle formats (CSV, BVH at `rate`, MOT) of calibrated frames.
@@ -311,27 +336,40 @@ fn write_frames(
     out: &mut String,
     format: Format,
     frames: &[&OutputFrame],
-    model: &crate::kinematics::BodyModel,
+    body: &crate::kinematics::Body,
     rate: f64,
 ) -> Result<(), RecordingError> {
-    let outputs = frames
-        .iter()
-        .filter_map(|f| Some((f.t_s, f.primary().output?)));
+    let outputs = frames.iter().filter_map(|f| {
+        let arms: Option<Vec<_>> = f
+            .arms
+            .iter()
+            .map(|a| Some((a.side, a.output?.segments)))
+            .collect();
+        Some((f.t_s, arms?))
+    });
     match format {
         Format::Bvh => {
-            let body = BvhBody {
-                segment_lengths_m: model.lengths.as_array(),
-                side: model.side,
-            };
-            let g: Vec<_> = outputs.map(|(_, o)| o.segments.as_array()).collect();
-            write_bvh(out, &body, 1.0 / rate, &g);
+            let arms: Vec<BvhBody> = body
+                .arms
+                .iter()
+                .map(|m| BvhBody {
+                    segment_lengths_m: m.lengths.as_array(),
+                    side: m.side,
+                })
+                .collect();
+            let g: Vec<Vec<_>> = outputs
+                .map(|(_, a)| a.iter().map(|(_, s)| s.as_array()).collect())
+                .collect();
+            write_bvh_body(out, &arms, 1.0 / rate, &g);
         }
         Format::Mot => {
-            use crate::recording::osim::{COORDINATES, model_coordinates_deg};
+            use crate::recording::osim::{body_coordinates_deg, coordinate_names};
             let rows: Vec<_> = outputs
-                .map(|(t, o)| (t, model_coordinates_deg(model.side, &o.segments).to_vec()))
+                .map(|(t, a)| (t, body_coordinates_deg(&a)))
                 .collect();
-            write_mot(out, MOT_NAME, &COORDINATES, &rows);
+            let names = coordinate_names(body.kind());
+            let columns: Vec<&str> = names.iter().map(String::as_str).collect();
+            write_mot(out, MOT_NAME, &columns, &rows);
         }
         _ => {
             let mut bytes = Vec::new();
@@ -344,13 +382,14 @@ fn write_frames(
 }
 
 /// The STO rows: every column in the torso sensor's heading (from the calibration in force),
-/// from the T-pose (or `--from`), never starting on a SETTLING frame.
+/// from the T-pose (or `--from`), never starting on a SETTLING frame. With both arms, each
+/// arm's columns are turned with its own calibration's headings (each relative to the one
+/// torso sensor), the torso column is the first arm's.
 fn sto_rows(
     run: &OfflineRun,
     cfg: &Config,
     opts: &ExportOptions,
-) -> Result<Vec<crate::recording::sto::StoRow>, RecordingError> {
-    use crate::recording::sto::{HeldFrame, opensense_rows};
+) -> Result<Vec<BodyStoRow>, RecordingError> {
     let tpose = opts
         .calibrate
         .iter()
@@ -358,7 +397,32 @@ fn sto_rows(
         .map(|(_, t)| *t)
         .or(run.plan.tpose_times.first().copied());
     let from = opts.from_t_s.or(tpose);
-    let frames: Vec<HeldFrame> = sign_continuous(&run.frames)
+    if run.timeline.is_none() && cfg.calibration.heading != HeadingMode::Shared {
+        return Err(RecordingError::Unsupported(STO_NEEDS_CALIBRATION.into()));
+    }
+    let from = from.ok_or_else(|| RecordingError::Unsupported(STO_NEEDS_TPOSE.into()))?;
+    let mut rows: Vec<BodyStoRow> = Vec::new();
+    for (k, &side) in cfg.body.arms().sides().iter().enumerate() {
+        let arm = arm_sto_rows(run, side, from)?;
+        if k == 0 {
+            rows = arm.into_iter().map(|(t, q)| (t, q.to_vec())).collect();
+        } else {
+            for (row, (_, q)) in rows.iter_mut().zip(arm) {
+                row.1.extend_from_slice(&q[1..]);
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// One arm's STO rows `[torso, upper_arm, forearm]` (see [`sto_rows`]).
+fn arm_sto_rows(
+    run: &OfflineRun,
+    side: Side,
+    from: f64,
+) -> Result<Vec<crate::recording::sto::StoRow>, RecordingError> {
+    use crate::recording::sto::{HeldFrame, opensense_rows};
+    let frames: Vec<HeldFrame> = sign_continuous(&run.frames, side)
         .into_iter()
         .zip(&run.frames)
         .map(|((t_s, quats_wxyz), f)| HeldFrame {
@@ -368,14 +432,14 @@ fn sto_rows(
         })
         .collect();
     let Some(timeline) = &run.timeline else {
-        if cfg.calibration.heading != HeadingMode::Shared {
-            return Err(RecordingError::Unsupported(STO_NEEDS_CALIBRATION.into()));
-        }
-        let from = from.ok_or_else(|| RecordingError::Unsupported(STO_NEEDS_TPOSE.into()))?;
         return opensense_rows(&frames, &|_| [0.0; 3], from);
     };
-    let from = from.ok_or_else(|| RecordingError::Unsupported(STO_NEEDS_TPOSE.into()))?;
-    let headings = |t: f64| timeline.at(t).map_or([0.0; 3], |c| c.primary().heading_rad);
+    let headings = |t: f64| {
+        timeline
+            .at(t)
+            .and_then(|c| c.arm(side))
+            .map_or([0.0; 3], |c| c.heading_rad)
+    };
     opensense_rows(&frames, &headings, from)
 }
 
@@ -396,13 +460,15 @@ pub fn write_csv(out: &mut impl std::io::Write, frames: &[&OutputFrame]) -> std:
     Ok(())
 }
 
-/// Raw orientations per frame, scalar-first, each sensor kept on one hemisphere.
-fn sign_continuous(frames: &[OutputFrame]) -> Vec<(f64, [[f64; 4]; 3])> {
+/// The arm on `side`'s raw orientations per frame, scalar-first, each sensor kept on one
+/// hemisphere.
+fn sign_continuous(frames: &[OutputFrame], side: Side) -> Vec<(f64, [[f64; 4]; 3])> {
     let mut prev: Option<[[f64; 4]; 3]> = None;
     frames
         .iter()
         .map(|f| {
-            let mut q = f.primary().raw.map(quat_to_wxyz);
+            let raw = f.arm(side).unwrap_or(f.primary()).raw;
+            let mut q = raw.map(quat_to_wxyz);
             if let Some(p) = prev {
                 for (qi, pi) in q.iter_mut().zip(p) {
                     let dot: f64 = qi.iter().zip(pi).map(|(a, b)| a * b).sum();

@@ -1,4 +1,4 @@
-//! Biovision hierarchy (BVH) writer for the arm chain.
+//! Biovision hierarchy (BVH) writer for the arm chain, or both arms' chains under one root.
 //!
 //! Owns the BVH text layout and the Euler decomposition of joint rotations. Must not compute
 //! kinematics: it takes calibrated segment orientations (world ← segment, the body frame of
@@ -15,6 +15,12 @@
 //! first (always 0). `Frame Time` is the exact `1 / rate` in shortest round-trip form. Local
 //! rotations: torso = G_torso, neck = identity, shoulder = G_torso⁻¹ · G_upper_arm,
 //! elbow = G_upper_arm⁻¹ · G_forearm, so composing down the chain gives back each G.
+//!
+//! Both arms ([`write_bvh_body`]): the neck has two children, `shoulder_r` (offset
+//! `(0, L1ʳ − L1ʳ, +L2ʳ)`) then `shoulder_l` (offset `(0, L1ˡ − L1ʳ, −L2ˡ)`, the left arm's
+//! lengths mirrored to −Z), each with its elbow and End Site; the neck sits at the right arm's
+//! L1. Channels in file order: root, neck, shoulder_r, elbow_r, shoulder_l, elbow_l; every
+//! shoulder's rotation is relative to the root's torso (the right arm's G_torso).
 
 use std::fmt::Write as _;
 
@@ -90,32 +96,55 @@ fn offset(out: &mut String, depth: usize, v: [f64; 3]) {
     );
 }
 
-fn write_hierarchy(out: &mut String, body: &BvhBody) {
-    let [l1, l2, l3, l4] = body.segment_lengths_m;
-    let zs = match body.side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
-    };
-    let [shoulder, elbow] = joint_names(body.side);
+fn write_hierarchy(out: &mut String, arms: &[BvhBody]) {
+    let l1 = arms.first().map_or(0.0, |a| a.segment_lengths_m[0]);
     let rot = "CHANNELS 3 Zrotation Xrotation Yrotation";
     out.push_str("HIERARCHY\nROOT torso\n{\n");
     offset(out, 1, [0.0, 0.0, 0.0]);
     out.push_str("\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n");
     out.push_str("\tJOINT neck\n\t{\n");
     offset(out, 2, [0.0, l1, 0.0]);
-    let _ = writeln!(out, "\t\t{rot}\n\t\tJOINT {shoulder}\n\t\t{{");
-    offset(out, 3, [0.0, 0.0, zs * l2]);
+    let _ = writeln!(out, "\t\t{rot}");
+    for arm in arms {
+        write_arm(out, arm, l1);
+    }
+    out.push_str("\t}\n}\n");
+}
+
+/// One arm's chain under the neck at height `neck_l1_m`: its shoulder sits at its own L1 and
+/// L2 (mirrored to −Z for the left arm), so both arms' joints are where each arm's lengths put
+/// them.
+fn write_arm(out: &mut String, body: &BvhBody, neck_l1_m: f64) {
+    let [l1, l2, l3, l4] = body.segment_lengths_m;
+    let zs = body.side.z_sign();
+    let [shoulder, elbow] = joint_names(body.side);
+    let rot = "CHANNELS 3 Zrotation Xrotation Yrotation";
+    let _ = writeln!(out, "\t\tJOINT {shoulder}\n\t\t{{");
+    offset(out, 3, [0.0, l1 - neck_l1_m, zs * l2]);
     let _ = writeln!(out, "\t\t\t{rot}\n\t\t\tJOINT {elbow}\n\t\t\t{{");
     offset(out, 4, [0.0, 0.0, zs * l3]);
     let _ = writeln!(out, "\t\t\t\t{rot}\n\t\t\t\tEnd Site\n\t\t\t\t{{");
     offset(out, 5, [0.0, 0.0, zs * l4]);
-    out.push_str("\t\t\t\t}\n\t\t\t}\n\t\t}\n\t}\n}\n");
+    out.push_str("\t\t\t\t}\n\t\t\t}\n\t\t}\n");
 }
 
-/// Write a whole BVH file: `frames` are segment orientations `[torso, upper_arm, forearm]`
-/// sampled every `frame_time_s`.
+/// Write a whole BVH file of one arm: `frames` are segment orientations `[torso, upper_arm,
+/// forearm]` sampled every `frame_time_s`.
 pub fn write_bvh(out: &mut String, body: &BvhBody, frame_time_s: f64, frames: &[[DQuat; 3]]) {
-    write_hierarchy(out, body);
+    let frames: Vec<Vec<[DQuat; 3]>> = frames.iter().map(|g| vec![*g]).collect();
+    write_bvh_body(out, std::slice::from_ref(body), frame_time_s, &frames);
+}
+
+/// Write a whole BVH file of a body with `arms` (one or both, right first) under one torso
+/// root: each frame holds every arm's `[torso, upper_arm, forearm]` in the order of `arms`; the
+/// root and the neck take the first arm's torso, every shoulder is relative to it.
+pub fn write_bvh_body(
+    out: &mut String,
+    arms: &[BvhBody],
+    frame_time_s: f64,
+    frames: &[Vec<[DQuat; 3]>],
+) {
+    write_hierarchy(out, arms);
     // Shortest text that parses back to the same f64: 1/120 s is 0.008333333333333333, so a
     // reader's 1 / Frame Time is the rate to the last bit (6 decimals would make it 120.0048).
     let _ = writeln!(
@@ -126,7 +155,7 @@ pub fn write_bvh(out: &mut String, body: &BvhBody, frame_time_s: f64, frames: &[
     for g in frames {
         let zero = 0.0_f64;
         let _ = write!(out, "{zero:.p$} {zero:.p$} {zero:.p$}", p = DECIMALS);
-        for q in local_rotations(*g) {
+        for q in body_rotations(g) {
             for a in zxy_degrees(q) {
                 // Normalise −0.000000 to 0.000000 so equal rotations give equal bytes.
                 let a = if a.abs() < 0.5e-6 { 0.0 } else { a };
@@ -135,6 +164,21 @@ pub fn write_bvh(out: &mut String, body: &BvhBody, frame_time_s: f64, frames: &[
         }
         out.push('\n');
     }
+}
+
+/// The local rotations of every joint in file order: torso, neck, then each arm's shoulder
+/// and elbow, for the arms' `[torso, upper_arm, forearm]` (the first arm's torso is the root).
+fn body_rotations(arms: &[[DQuat; 3]]) -> Vec<DQuat> {
+    let Some(first) = arms.first() else {
+        return Vec::new();
+    };
+    let torso = first[0];
+    let mut r = vec![torso, DQuat::IDENTITY];
+    for [_, ua, fa] in arms {
+        r.push(torso.inverse() * *ua);
+        r.push(ua.inverse() * *fa);
+    }
+    r
 }
 
 #[cfg(test)]

@@ -27,10 +27,12 @@ use std::fmt::Write as _;
 
 use glam::{DQuat, EulerRot};
 
-use crate::kinematics::{BodyModel, SegmentOrientations, Side, mirror};
+use crate::kinematics::{Arms, Body, BodyModel, SegmentOrientations, Side, mirror};
 
 /// Name of the model in the file.
 pub const MODEL_NAME: &str = "armcap_arm";
+/// Name of the model of both arms.
+pub const BOTH_ARMS_MODEL_NAME: &str = "armcap_arms";
 /// OpenSim document version written (4.0 layout; read by OpenSim 4.x).
 const DOCUMENT_VERSION: u32 = 40000;
 /// Standard gravity, m/s², along ground −Y.
@@ -47,6 +49,46 @@ pub const COORDINATES: [&str; 8] = [
     "elbow_flexion",
     "forearm_rotation",
 ];
+
+/// The model's coordinates for a body with `arms`: [`COORDINATES`] for one arm; with both, the
+/// torso's three, then each arm's five with the side's suffix (`shoulder_plane_r`, …,
+/// `forearm_rotation_l`), right first: the MOT columns of [`body_coordinates_deg`].
+pub fn coordinate_names(arms: Arms) -> Vec<String> {
+    if arms.single().is_some() {
+        return COORDINATES.map(String::from).to_vec();
+    }
+    let mut v: Vec<String> = COORDINATES[..3].iter().map(|c| (*c).to_string()).collect();
+    for side in arms.sides() {
+        v.extend(
+            COORDINATES[3..]
+                .iter()
+                .map(|c| format!("{c}_{}", suffix(*side))),
+        );
+    }
+    v
+}
+
+/// `r` or `l`, OpenSim's side suffix.
+fn suffix(side: Side) -> &'static str {
+    match side {
+        Side::Right => "r",
+        Side::Left => "l",
+    }
+}
+
+/// The coordinates ([`coordinate_names`] order) of a body whose arms (in body order, right
+/// first) are at `arms`: the torso's from the first arm, each arm's own from its segments.
+pub fn body_coordinates_deg(arms: &[(Side, SegmentOrientations)]) -> Vec<f64> {
+    let mut v = Vec::new();
+    for (i, (side, g)) in arms.iter().enumerate() {
+        let c = model_coordinates_deg(*side, g);
+        if i == 0 {
+            v.extend_from_slice(&c[..3]);
+        }
+        v.extend_from_slice(&c[3..]);
+    }
+    v
+}
 
 /// Default value of each coordinate, degrees: the T-pose.
 pub const DEFAULT_COORDINATES_DEG: [f64; 8] = [0.0, 0.0, 0.0, 0.0, 90.0, 0.0, 0.0, 0.0];
@@ -243,13 +285,14 @@ fn axis<'a>(name: &'a str, axis: [f64; 3], coordinate: Option<(&'a str, f64, f64
     }
 }
 
-fn coord(i: usize) -> Coord<'static> {
+/// Coordinate `i` of [`COORDINATES`] (its default and range), named `name` in the file.
+fn coord(name: &str, i: usize) -> Coord<'_> {
     let range_deg = match COORDINATES[i] {
         "shoulder_elevation" => ELEVATION_RANGE_DEG,
         _ => FULL_RANGE_DEG,
     };
     Coord {
-        name: COORDINATES[i],
+        name,
         default_rad: DEFAULT_COORDINATES_DEG[i].to_radians(),
         range_rad: range_deg.map(f64::to_radians),
     }
@@ -264,36 +307,41 @@ const FULL_RANGE_DEG: [f64; 2] = [-180.0, 180.0];
 /// negative elevation, which is the same pose).
 const ELEVATION_RANGE_DEG: [f64; 2] = [0.0, 180.0];
 
-/// The three joints of `model` (see the module docs for their definitions).
-fn joints(model: &BodyModel) -> [Joint<'static>; 3] {
+/// The torso's joint to the ground; `names` are its three coordinates.
+fn torso_joint(names: &[String]) -> Joint<'_> {
+    let [tilt, list, rot] = [0, 1, 2].map(|i| names[i].as_str());
+    Joint {
+        name: "ground_torso",
+        parent: "ground",
+        child: "torso",
+        at: [0.0; 3],
+        coordinates: vec![coord(tilt, 0), coord(list, 1), coord(rot, 2)],
+        axes: [
+            axis("rotation1", [0.0, 0.0, 1.0], Some((tilt, 1.0, 0.0))),
+            axis("rotation2", [1.0, 0.0, 0.0], Some((list, 1.0, 0.0))),
+            axis("rotation3", [0.0, 1.0, 0.0], Some((rot, 1.0, 0.0))),
+        ],
+    }
+}
+
+/// The shoulder and elbow of the arm `model` (see the module docs); `names` are its five
+/// coordinates ([`COORDINATES`]`[3..]` order).
+fn arm_joints<'a>(model: &BodyModel, names: &'a [String]) -> [Joint<'a>; 2] {
     let [torso, humerus, radius] = body_names(model.side);
     let s = model.side.z_sign();
     let [l1, l2, l3, _] = model.lengths.as_array();
-    let [tilt, list, rot, plane, elev, axial, flex, twist] = COORDINATES;
-    let c = coord;
+    let [plane, elev, axial, flex, twist] = [0, 1, 2, 3, 4].map(|i| names[i].as_str());
     let (shoulder, elbow) = match model.side {
         Side::Right => ("shoulder_r", "elbow_r"),
         Side::Left => ("shoulder_l", "elbow_l"),
     };
     [
         Joint {
-            name: "ground_torso",
-            parent: "ground",
-            child: torso,
-            at: [0.0; 3],
-            coordinates: vec![c(0), c(1), c(2)],
-            axes: [
-                axis("rotation1", [0.0, 0.0, 1.0], Some((tilt, 1.0, 0.0))),
-                axis("rotation2", [1.0, 0.0, 0.0], Some((list, 1.0, 0.0))),
-                axis("rotation3", [0.0, 1.0, 0.0], Some((rot, 1.0, 0.0))),
-            ],
-        },
-        Joint {
             name: shoulder,
             parent: torso,
             child: humerus,
             at: [0.0, l1, s * l2],
-            coordinates: vec![c(3), c(4), c(5)],
+            coordinates: vec![coord(plane, 3), coord(elev, 4), coord(axial, 5)],
             axes: [
                 axis("rotation1", [0.0, s, 0.0], Some((plane, 1.0, 0.0))),
                 axis("rotation2", [s, 0.0, 0.0], Some((elev, -1.0, FRAC_PI_2))),
@@ -305,7 +353,7 @@ fn joints(model: &BodyModel) -> [Joint<'static>; 3] {
             parent: humerus,
             child: radius,
             at: [0.0, 0.0, s * l3],
-            coordinates: vec![c(6), c(7)],
+            coordinates: vec![coord(flex, 6), coord(twist, 7)],
             axes: [
                 axis("rotation1", [0.0, s, 0.0], Some((flex, 1.0, 0.0))),
                 axis("rotation2", [s, 0.0, 0.0], None),
@@ -321,18 +369,26 @@ const MASSES_KG: [f64; 3] = [15.0, 2.0, 1.5];
 /// See [`MASSES_KG`].
 const INERTIAS_KGM2: [f64; 3] = [0.2, 0.015, 0.01];
 
-fn write_markers(out: &mut String, model: &BodyModel) {
-    let [torso, humerus, radius] = body_names(model.side);
-    let s = model.side.z_sign();
-    let [l1, l2, l3, l4] = model.lengths.as_array();
-    let markers = [
-        ("neck", torso, [0.0, l1, 0.0]),
-        ("shoulder", torso, [0.0, l1, s * l2]),
-        ("elbow", humerus, [0.0, 0.0, s * l3]),
-        ("wrist", radius, [0.0, 0.0, s * l4]),
-    ];
+/// The joint-centre markers: `neck` (the first arm's), then each arm's `shoulder`, `elbow`,
+/// `wrist` (with both arms suffixed `_r` / `_l`).
+fn write_markers(out: &mut String, body: &Body) {
+    let both = body.arms.len() > 1;
     let t = tabs(4);
     out.push_str("\t\t<MarkerSet name=\"markerset\">\n\t\t\t<objects>\n");
+    let l1 = body.primary().lengths.l1_m;
+    let mut markers = vec![("neck".to_string(), "torso", [0.0, l1, 0.0])];
+    for model in &body.arms {
+        let [torso, humerus, radius] = body_names(model.side);
+        let s = model.side.z_sign();
+        let [l1, l2, l3, l4] = model.lengths.as_array();
+        let name = |n: &str| match both {
+            true => format!("{n}_{}", suffix(model.side)),
+            false => n.to_string(),
+        };
+        markers.push((name("shoulder"), torso, [0.0, l1, s * l2]));
+        markers.push((name("elbow"), humerus, [0.0, 0.0, s * l3]));
+        markers.push((name("wrist"), radius, [0.0, 0.0, s * l4]));
+    }
     for (name, body, at) in markers {
         let _ = writeln!(out, "{t}<Marker name=\"{name}\">");
         let _ = writeln!(
@@ -347,14 +403,28 @@ fn write_markers(out: &mut String, model: &BodyModel) {
 
 /// Write the whole model of `model` (side and segment lengths).
 pub fn write_osim(out: &mut String, model: &BodyModel) {
+    write_osim_body(out, &Body::one(*model));
+}
+
+/// Write the whole model of `body`: one arm as [`write_osim`], or both arms on one torso
+/// (model [`BOTH_ARMS_MODEL_NAME`], bodies `humerus_r`, `radius_r`, `humerus_l`, `radius_l`,
+/// the coordinates of [`coordinate_names`], markers suffixed `_r` / `_l`).
+pub fn write_osim_body(out: &mut String, body: &Body) {
+    let (name, what) = match body.arms.len() > 1 {
+        false => (MODEL_NAME, "torso, upper arm and forearm"),
+        true => (
+            BOTH_ARMS_MODEL_NAME,
+            "torso and both arms' upper arm and forearm",
+        ),
+    };
     let _ = writeln!(
         out,
         "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n<OpenSimDocument \
-         Version=\"{DOCUMENT_VERSION}\">\n\t<Model name=\"{MODEL_NAME}\">"
+         Version=\"{DOCUMENT_VERSION}\">\n\t<Model name=\"{name}\">"
     );
     let _ = writeln!(
         out,
-        "\t\t<credits>armcap {}: torso, upper arm and forearm of the recorded subject; default \
+        "\t\t<credits>armcap {}: {what} of the recorded subject; default \
          pose = T-pose</credits>",
         env!("CARGO_PKG_VERSION")
     );
@@ -363,17 +433,34 @@ pub fn write_osim(out: &mut String, model: &BodyModel) {
     out.push_str(
         "\t\t<Ground name=\"ground\" />\n\t\t<BodySet name=\"bodyset\">\n\t\t\t<objects>\n",
     );
-    let [l3, l4] = [model.lengths.l3_m, model.lengths.l4_m];
-    let s = model.side.z_sign();
-    let centres = [[0.0; 3], [0.0, 0.0, s * l3 / 2.0], [0.0, 0.0, s * l4 / 2.0]];
-    for (i, name) in body_names(model.side).into_iter().enumerate() {
-        write_body(out, name, MASSES_KG[i], centres[i], INERTIAS_KGM2[i]);
+    write_body(out, "torso", MASSES_KG[0], [0.0; 3], INERTIAS_KGM2[0]);
+    for model in &body.arms {
+        let [l3, l4] = [model.lengths.l3_m, model.lengths.l4_m];
+        let s = model.side.z_sign();
+        let centres = [[0.0, 0.0, s * l3 / 2.0], [0.0, 0.0, s * l4 / 2.0]];
+        let [_, humerus, radius] = body_names(model.side);
+        for (i, name) in [humerus, radius].into_iter().enumerate() {
+            write_body(
+                out,
+                name,
+                MASSES_KG[i + 1],
+                centres[i],
+                INERTIAS_KGM2[i + 1],
+            );
+        }
     }
     out.push_str("\t\t\t</objects>\n\t\t\t<groups />\n\t\t</BodySet>\n");
     out.push_str("\t\t<JointSet name=\"jointset\">\n\t\t\t<objects>\n");
-    joints(model).iter().for_each(|j| write_joint(out, j));
+    let names = coordinate_names(body.kind());
+    write_joint(out, &torso_joint(&names));
+    for (k, model) in body.arms.iter().enumerate() {
+        let arm_names = &names[3 + 5 * k..8 + 5 * k];
+        arm_joints(model, arm_names)
+            .iter()
+            .for_each(|j| write_joint(out, j));
+    }
     out.push_str("\t\t\t</objects>\n\t\t\t<groups />\n\t\t</JointSet>\n");
-    write_markers(out, model);
+    write_markers(out, body);
     out.push_str("\t</Model>\n</OpenSimDocument>\n");
 }
 

@@ -52,6 +52,16 @@ pub fn imu_names(side: Side) -> [&'static str; 3] {
     }
 }
 
+/// OpenSense IMU column names of a body with `sides` (right first): the torso's, then each
+/// arm's upper arm and forearm ([`imu_names`] of the side).
+pub fn body_imu_names(sides: &[Side]) -> Vec<&'static str> {
+    let mut v = vec!["torso_imu"];
+    for side in sides {
+        v.extend_from_slice(&imu_names(*side)[1..]);
+    }
+    v
+}
+
 /// `q` (scalar-first) turned by `angle_rad` about the earth vertical: `Rz(angle) · q`.
 pub fn rotate_about_vertical(q_wxyz: [f64; 4], angle_rad: f64) -> [f64; 4] {
     quat_to_wxyz(DQuat::from_rotation_z(angle_rad) * quat_from_wxyz(q_wxyz))
@@ -97,11 +107,22 @@ pub fn opensense_rows(
 /// Write a whole orientation file. `rows` are `(t_s, [torso, upper_arm, forearm])` with each
 /// quaternion scalar-first `[w, x, y, z]`; `rate_hz` goes into `DataRate=`.
 pub fn write_sto(out: &mut String, rate_hz: f64, side: Side, rows: &[StoRow]) {
+    let rows: Vec<BodyStoRow> = rows.iter().map(|(t, q)| (*t, q.to_vec())).collect();
+    write_sto_body(out, rate_hz, &imu_names(side), &rows);
+}
+
+/// One row of a body's orientation file: session time and one scalar-first quaternion per
+/// column of [`body_imu_names`].
+pub type BodyStoRow = (f64, Vec<[f64; 4]>);
+
+/// Write a whole orientation file with the columns `names` (each row one quaternion per
+/// column, scalar-first); `rate_hz` goes into `DataRate=`.
+pub fn write_sto_body(out: &mut String, rate_hz: f64, names: &[&str], rows: &[BodyStoRow]) {
     let _ = writeln!(out, "DataRate={rate_hz:.6}");
     out.push_str("DataType=Quaternion\nversion=3\n");
     let _ = writeln!(out, "OpenSimVersion={OPENSIM_VERSION}\nendheader");
     out.push_str("time");
-    for name in imu_names(side) {
+    for name in names {
         let _ = write!(out, "\t{name}");
     }
     out.push('\n');

@@ -15,7 +15,7 @@ use crate::support::synthetic;
 /// Seconds recorded: T-pose (0–2 s), N-pose (3–5 s), then movement.
 const SECONDS: f64 = 9.0;
 
-type M3 = [[f64; 3]; 3];
+pub(crate) type M3 = [[f64; 3]; 3];
 
 fn matmul(a: &M3, b: &M3) -> M3 {
     let mut m = [[0.0; 3]; 3];
@@ -27,7 +27,7 @@ fn matmul(a: &M3, b: &M3) -> M3 {
     m
 }
 
-fn apply(a: &M3, v: [f64; 3]) -> [f64; 3] {
+pub(crate) fn apply(a: &M3, v: [f64; 3]) -> [f64; 3] {
     [0, 1, 2].map(|i| (0..3).map(|k| a[i][k] * v[k]).sum())
 }
 
@@ -35,11 +35,11 @@ fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(crate) fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
     let dot: f64 = (0..3).map(|i| a[i] * b[i]).sum();
     let n = |v: [f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     (dot / (n(a) * n(b))).clamp(-1.0, 1.0).acos().to_degrees()
@@ -58,21 +58,21 @@ fn axis_rotation(channel: &str, deg: f64) -> M3 {
 
 /// One node of a parsed BVH hierarchy.
 #[derive(Debug)]
-struct Node {
-    name: String,
-    parent: Option<usize>,
-    offset: [f64; 3],
-    channels: Vec<String>,
+pub(crate) struct Node {
+    pub(crate) name: String,
+    pub(crate) parent: Option<usize>,
+    pub(crate) offset: [f64; 3],
+    pub(crate) channels: Vec<String>,
 }
 
 /// A minimal BVH reader: hierarchy, frame time and per-frame channel values.
-struct Bvh {
-    nodes: Vec<Node>,
-    frame_time: f64,
-    frames: Vec<Vec<f64>>,
+pub(crate) struct Bvh {
+    pub(crate) nodes: Vec<Node>,
+    pub(crate) frame_time: f64,
+    pub(crate) frames: Vec<Vec<f64>>,
 }
 
-fn parse_bvh(text: &str) -> Bvh {
+pub(crate) fn parse_bvh(text: &str) -> Bvh {
     let mut nodes: Vec<Node> = Vec::new();
     let mut stack: Vec<usize> = Vec::new();
     let mut lines = text.lines();
@@ -125,7 +125,7 @@ fn parse_bvh(text: &str) -> Bvh {
 }
 
 /// Forward kinematics of one BVH frame: each node's global rotation and position.
-fn pose_of(bvh: &Bvh, values: &[f64]) -> Vec<(M3, [f64; 3])> {
+pub(crate) fn pose_of(bvh: &Bvh, values: &[f64]) -> Vec<(M3, [f64; 3])> {
     let mut out: Vec<(M3, [f64; 3])> = Vec::new();
     let mut k = 0;
     for node in &bvh.nodes {
@@ -154,7 +154,7 @@ fn pose_of(bvh: &Bvh, values: &[f64]) -> Vec<(M3, [f64; 3])> {
 }
 
 /// Parse a tab- or comma-separated table after its header lines: (header lines, columns, rows).
-fn parse_table(text: &str, sep: char) -> (Vec<String>, Vec<String>, Vec<Vec<String>>) {
+pub(crate) fn parse_table(text: &str, sep: char) -> (Vec<String>, Vec<String>, Vec<Vec<String>>) {
     let mut lines = text.lines();
     let mut header = Vec::new();
     if sep == '\t' {
@@ -177,7 +177,7 @@ fn parse_table(text: &str, sep: char) -> (Vec<String>, Vec<String>, Vec<Vec<Stri
     (header, cols, rows)
 }
 
-fn nums(row: &[String]) -> Vec<f64> {
+pub(crate) fn nums(row: &[String]) -> Vec<f64> {
     row.iter().map(|c| c.parse().expect("number")).collect()
 }
 

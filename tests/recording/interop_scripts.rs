@@ -93,3 +93,115 @@ fn blender_imports_the_bvh_at_the_session_rate_facing_minus_y() {
         assert!(r["joint_max_m"].as_f64().expect("distance") < 1e-4, "{r}");
     }
 }
+
+/// The synthetic two-armed session (`support::both_arms`, T-pose at 1 s, N-pose at 4 s) in
+/// `dir`, and armcap's own segment orientations of its calibrated grid frames as the Blender
+/// script reads them (`[t, [torso, right upper arm, right forearm, left upper arm, left
+/// forearm]]`, scalar-first).
+fn both_arms_session(dir: &Path) -> std::path::PathBuf {
+    use armcap::calibration::Pose;
+    use armcap::engine::export::{ExportOptions, run};
+    use armcap::kinematics::quat_to_wxyz;
+    let session_dir = dir.join("both");
+    crate::support::both_arms::record(&session_dir, 16.0);
+    let session = armcap::recording::session::Session::open(&session_dir).expect("open");
+    let opts = ExportOptions {
+        calibrate: vec![(Pose::TPose, 1.0), (Pose::NPose, 4.0)],
+        ..ExportOptions::default()
+    };
+    let (_, offline) = run(&session, &opts).expect("run");
+    let frames: Vec<serde_json::Value> = offline
+        .frames
+        .iter()
+        .filter(|f| f.calibrated())
+        .map(|f| {
+            let mut q = vec![quat_to_wxyz(
+                f.arms[0].output.expect("calibrated").segments.torso,
+            )];
+            for a in &f.arms {
+                let g = a.output.expect("calibrated").segments;
+                q.extend([quat_to_wxyz(g.upper_arm), quat_to_wxyz(g.forearm)]);
+            }
+            serde_json::json!([f.t_s, q])
+        })
+        .collect();
+    let segments = dir.join("segments.json");
+    std::fs::write(&segments, serde_json::Value::from(frames).to_string()).expect("segments");
+    session_dir
+}
+
+#[test]
+fn blender_imports_both_arms_under_one_root_with_armcaps_rotations() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let session = both_arms_session(tmp.path());
+    let segments = tmp.path().join("segments.json");
+    let args = [
+        "--session",
+        session.to_str().expect("path"),
+        "--arms",
+        "both",
+        "--segments",
+        segments.to_str().expect("path"),
+    ];
+    let Some(results) = run_script("validate_blender.py", &args) else {
+        return;
+    };
+    assert_eq!(results.len(), 2, "session rate and 120 Hz");
+    for r in &results {
+        let bones: Vec<&str> = r["bones"]
+            .as_array()
+            .expect("bones")
+            .iter()
+            .map(|b| b.as_str().expect("name"))
+            .collect();
+        for joint in [
+            "torso",
+            "neck",
+            "shoulder_r",
+            "elbow_r",
+            "shoulder_l",
+            "elbow_l",
+        ] {
+            assert!(bones.contains(&joint), "{joint} missing: {r}");
+        }
+        assert_eq!(r["fps_exact"], true, "{r}");
+        assert_eq!(r["faces_minus_y"], true, "{r}");
+        assert!(r["joint_max_m"].as_f64().expect("distance") < 1e-4, "{r}");
+    }
+    let rot = results[0]["rotation_max_deg"]
+        .as_f64()
+        .expect("rotations compared");
+    eprintln!(
+        "Blender both arms: joints {} m, rotations {rot}°",
+        results[0]["joint_max_m"]
+    );
+    assert!(rot < 0.02, "bone rotations off armcap's by {rot}°");
+}
+
+#[test]
+fn opensense_tracks_both_arms_from_the_five_imu_file() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let session = both_arms_session(tmp.path());
+    let args = [
+        "--session",
+        session.to_str().expect("path"),
+        "--arms",
+        "both",
+        "--limit-deg",
+        "3",
+    ];
+    let Some(results) = run_script("validate_opensense.py", &args) else {
+        return;
+    };
+    assert_eq!(results.len(), 2, "right and left arm");
+    for r in &results {
+        let cmp = &r["opensense_vs_csv"];
+        for angle in ["shoulder_elevation", "elbow_flexion"] {
+            let rms = cmp[angle]["rms_deg"].as_f64().expect("rms");
+            eprintln!("both arms, {}: {angle} {rms:.2}° RMS", r["side"]);
+            assert!(rms <= 3.0, "{}: {angle} {rms}° RMS", r["side"]);
+        }
+        let wrist = r["mot_on_model"]["wrist_max_m"].as_f64().expect("wrist");
+        assert!(wrist <= 0.01, "{}: MOT wrist {wrist} m", r["side"]);
+    }
+}

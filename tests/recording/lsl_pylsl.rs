@@ -201,3 +201,111 @@ fn check_report(r: &serde_json::Value, name: &str, pushed: &[f64]) {
         local_clock()
     );
 }
+
+/// A stream of both arms: the synthetic two-armed subject's calibrated frames (the arms move
+/// differently) pushed as the engine's LSL sink pushes them; pylsl reads every per-side label
+/// and gets each side's values back as pushed.
+#[test]
+fn pylsl_reads_a_both_arms_streams_labels_and_values() {
+    use armcap::kinematics::Side;
+    let Some(py) = python() else {
+        eprintln!("skipping: no Python with pylsl (set ARMCAP_PYTHON to one that has it)");
+        return;
+    };
+    let samples = both_arms_samples();
+    let _turn = lsl::resolving();
+    let name = format!("armcap-pylsl-both-{}", std::process::id());
+    let settings = OutletSettings {
+        scope: scope(),
+        ..OutletSettings::default()
+    };
+    let sides = [Side::Right, Side::Left];
+    let info = mocap::stream_info(&name, "armcap:both", 100.0, &sides);
+    let outlet = LslOutlet::open_with(info, &settings).expect("open the outlet");
+    let tmp = tempfile::tempdir().expect("tmp");
+    let mut child = spawn_inlet(&py, tmp.path(), &name);
+    let rx = lines(&mut child);
+    assert_eq!(wait_line(&rx, "ready"), "ready");
+    let start = Instant::now();
+    while outlet.stats().inlets == 0 {
+        assert!(
+            start.elapsed() < DEADLINE,
+            "the inlet never joined the feed"
+        );
+        std::thread::yield_now();
+    }
+    let clock = LslClock::for_epoch(Instant::now());
+    let pushed: Vec<f64> = (0..SAMPLES)
+        .map(|k| clock.to_lsl(k as f64 * 0.01))
+        .collect();
+    for (values, t) in samples.iter().zip(&pushed) {
+        outlet.push(values, *t).expect("push");
+    }
+    let r: serde_json::Value =
+        serde_json::from_str(&wait_line(&rx, "report")).expect("JSON report");
+    assert!(
+        child.wait().expect("inlet exit").success(),
+        "inlet failed: {r}"
+    );
+    let want = mocap::channels(&sides);
+    assert_eq!(r["channel_count"], want.len());
+    let labels: Vec<&str> = r["channels"]
+        .as_array()
+        .expect("channels")
+        .iter()
+        .map(|c| c["label"].as_str().expect("label"))
+        .collect();
+    let want_labels: Vec<&str> = want.iter().map(|c| c.label.as_str()).collect();
+    assert_eq!(labels, want_labels);
+    assert!(labels.contains(&"left_shoulder_elevation") && labels.contains(&"right_wrist_z"));
+    let n = r["timestamps"].as_array().expect("timestamps").len();
+    let first = pushed
+        .iter()
+        .position(|t| *t == r["timestamps"][0])
+        .expect("first pushed");
+    let last = &samples[first + n - 1];
+    let got: Vec<f32> = r["last"]
+        .as_array()
+        .expect("last")
+        .iter()
+        .map(|v| v.as_f64().expect("finite") as f32)
+        .collect();
+    assert_eq!(&got, last, "each side's values as pushed");
+    let elevation = |side: &str| {
+        let i = want_labels
+            .iter()
+            .position(|l| *l == format!("{side}_shoulder_elevation"));
+        got[i.expect("column")]
+    };
+    assert!(
+        (elevation("right") - elevation("left")).abs() > 1.0,
+        "the arms differ"
+    );
+}
+
+/// [`SAMPLES`] LSL samples of the synthetic both-arms session's calibrated frames (from 5 s on,
+/// while the arms move), as `mocap::body_sample` makes them.
+fn both_arms_samples() -> Vec<Vec<f32>> {
+    use armcap::calibration::Pose;
+    use armcap::engine::export::ExportOptions;
+    let tmp = tempfile::tempdir().expect("tmp");
+    crate::support::both_arms::record(tmp.path(), 13.0);
+    let session = armcap::recording::session::Session::open(tmp.path()).expect("open");
+    let opts = ExportOptions {
+        calibrate: vec![(Pose::TPose, 1.0), (Pose::NPose, 4.0)],
+        ..ExportOptions::default()
+    };
+    let (_, run) = armcap::engine::export::run(&session, &opts).expect("run");
+    let samples: Vec<Vec<f32>> = run
+        .frames
+        .iter()
+        .filter(|f| f.t_s >= 5.0 && f.calibrated())
+        .map(|f| {
+            let arms: Vec<_> = f.arms.iter().map(|a| a.output.as_ref()).collect();
+            mocap::body_sample(&arms)
+        })
+        .take(SAMPLES)
+        .collect();
+    assert_eq!(samples.len(), SAMPLES);
+    samples
+}

@@ -8,6 +8,7 @@
 #[allow(dead_code)] // shared with the other test binaries; this one uses part of it
 mod support;
 
+mod both_arms_export;
 mod csv_rows;
 mod engine_parity;
 mod export_cli;

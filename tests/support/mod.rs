@@ -2,6 +2,7 @@
 //! own; every test binary declares `mod support;` and uses the part it needs.
 
 pub mod board;
+pub mod both_arms;
 pub mod firmware;
 pub mod harness;
 pub mod lsl;
