@@ -42,8 +42,8 @@ REPO = pathlib.Path(__file__).resolve().parent.parent
 FROM_S = 1.0
 # Largest joint-position difference accepted, m (Blender stores positions as 32-bit floats).
 POSITION_LIMIT_M = 1e-4
-# Largest bone world-rotation difference accepted, degrees (the same 32-bit floats: 1e-4 m at
-# the end of a 0.3 m segment is 0.02 degrees).
+# Largest bone world-rotation difference accepted, degrees (the same limit as the positions:
+# 1e-4 m at the end of a 0.3 m segment is 0.02 degrees).
 ROTATION_LIMIT_DEG = 0.02
 
 
@@ -124,10 +124,12 @@ def quat_matrix(q):
 
 
 def rotation_deg(a, b):
-    """Angle of the rotation a · bᵀ, degrees."""
+    """Angle of the rotation a · bᵀ, degrees: atan2 of its sine (the antisymmetric part) and
+    cosine (the trace), exact near 0 where acos of 32-bit matrices reads ~0.02° of noise."""
     m = mat_mul(a, transpose(b))
-    c = max(-1.0, min(1.0, (m[0][0] + m[1][1] + m[2][2] - 1.0) / 2.0))
-    return math.degrees(math.acos(c))
+    s = math.hypot(m[2][1] - m[1][2], m[0][2] - m[2][0], m[1][0] - m[0][1]) / 2.0
+    c = (m[0][0] + m[1][1] + m[2][2] - 1.0) / 2.0
+    return math.degrees(math.atan2(s, c))
 
 
 # armcap's body frame in Blender's (after Forward -X, Up Y): columns are armcap X, Y, Z.
