@@ -293,6 +293,7 @@ impl Engine {
                     origin: change.origin,
                     poses: change.poses.clone(),
                     calibration: calibration.map(Box::new),
+                    made_at_s: Some(change.made_at_s),
                 },
             );
         }
@@ -564,8 +565,10 @@ impl Engine {
         if f.adopted != Some(index) {
             f.adopted = Some(index);
             let cal = f.timeline.at(t_s).cloned();
+            // Made when the recording says (its age as seen live), never after it took effect.
+            let made_at_s = f.timeline.made_at(index).map_or(t_s, |m| m.min(t_s));
             // Following the recording: the chain takes it, nothing is recorded or saved.
-            self.adopt_calibration(cal, t_s);
+            self.adopt_calibration(cal, made_at_s);
         }
     }
 
@@ -759,6 +762,7 @@ impl Engine {
         else {
             return Vec::new();
         };
+        let stock = self.one_sensor_stock_stream(now_s);
         self.pipeline
             .sensors()
             .filter(|(id, _)| {
@@ -774,8 +778,20 @@ impl Engine {
                     .device
                     .as_ref()
                     .map(|d| d.sensors.iter().any(|s| s.id == id)),
+                stock_stream: stock,
             })
             .collect()
+    }
+
+    /// The protocol of a stock i2cdevlib sketch's stream (teapot, text) carrying one sensor:
+    /// the other sensors need the armcap firmware, whatever the wiring.
+    fn one_sensor_stock_stream(&self, now_s: f64) -> Option<crate::protocol::Protocol> {
+        use crate::protocol::Protocol;
+        let protocol = self.link()?.protocol;
+        let snapshot = self.health.snapshot(now_s);
+        let streaming = snapshot.sensors.iter().filter(|s| s.samples > 0).count();
+        (matches!(protocol, Protocol::Teapot | Protocol::Text) && streaming == 1)
+            .then_some(protocol)
     }
 
     fn marker(&mut self, label: Option<String>, now_s: f64) -> Result<String, String> {

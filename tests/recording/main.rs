@@ -12,6 +12,7 @@ mod both_arms_export;
 mod csv_rows;
 mod engine_parity;
 mod export_cli;
+mod export_flags;
 mod export_formats;
 mod headless_engine;
 mod interop_scripts;

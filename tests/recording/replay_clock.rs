@@ -154,6 +154,53 @@ fn after_the_end_a_seek_and_a_marker_play_again() {
     );
 }
 
+/// Pump from `wall` in steps of `step_s` until the playhead is at `t_s` or later; returns the
+/// wall time reached (the moment an operator presses a key).
+fn play_to(r: &mut Replayer, e: &mut Engine, mut wall: f64, step_s: f64, t_s: f64) -> f64 {
+    while r.clock().position(wall) < t_s {
+        wall += step_s;
+        let pos = r.pump(e, wall);
+        e.on_frame(pos);
+    }
+    wall
+}
+
+#[test]
+fn previous_marker_while_playing_just_after_one_goes_to_the_one_before() {
+    use armcap::engine::replay::MARKER_BACK_GRACE_S;
+    let (_tmp, s) = recorded();
+    let (mut r, mut e) = replay(&s);
+    let [m1, m2, m3] = MARKERS.map(|m| {
+        let near = r.markers().iter().copied().find(|t| (t - m).abs() < 0.02);
+        near.expect("the recorded marker")
+    });
+    // `n` twice from the start lands on the second marker; play on 1 s, as the replay does
+    // while the operator reaches for `b`: the previous marker is the first, not the second
+    // again (before: the second, for ever, when `b` came more than 0.5 s after it).
+    let mut wall = 0.0;
+    for _ in 0..2 {
+        let t = r.marker_from(wall, true).expect("a marker ahead");
+        r.seek(&mut e, t, wall);
+    }
+    assert!((r.clock().position(wall) - m2).abs() < 1e-9);
+    wall = play_to(&mut r, &mut e, wall, 0.05, m2 + 1.0);
+    assert_eq!(r.marker_from(wall, false), Some(m1));
+    // Past the grace, `b` goes back to the start of the marker being played.
+    r.seek(&mut e, m2, wall);
+    wall = play_to(&mut r, &mut e, wall, 0.05, m2 + MARKER_BACK_GRACE_S + 0.1);
+    assert_eq!(r.marker_from(wall, false), Some(m2));
+    // From the third marker, `b` at once and `b` again 1 s later walk back one at a time.
+    r.seek(&mut e, m3, wall);
+    let t = r.marker_from(wall, false).expect("previous");
+    assert_eq!(t, m2);
+    r.seek(&mut e, t, wall);
+    wall = play_to(&mut r, &mut e, wall, 0.05, m2 + 1.0);
+    assert_eq!(r.marker_from(wall, false), Some(m1));
+    // Within the grace after the first marker there is none before it.
+    r.seek(&mut e, m1, wall);
+    assert_eq!(r.marker_from(wall, false), None);
+}
+
 #[test]
 fn no_seek_counts_a_sample_as_lost_or_twice() {
     let (_tmp, s) = recorded();
@@ -229,4 +276,72 @@ fn a_headless_replay_ends_at_the_recordings_end() {
             .sum();
         assert_eq!(lost, 0, "{line}");
     }
+}
+
+/// A calibration made before the recording started is replayed with its age as seen live
+/// (made 9 s before the start: "9 s ago" at the start, not "0 s ago"), and one made during the
+/// recording at its own time.
+#[test]
+fn a_replay_shows_the_calibrations_age_as_seen_live() {
+    use armcap::engine::EngineCommand;
+    use armcap::engine::export::{ExportOptions, session_config};
+    use armcap::engine::harness::{STEP_S, SimHarness};
+    let mut cfg = Config::default();
+    cfg.calibration.countdown_s = 1.0;
+    let opts = EngineOptions {
+        can_record: true,
+        source_label: "simulator".into(),
+        ..EngineOptions::default()
+    };
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("s");
+    let mut h = SimHarness::new(&cfg, opts);
+    h.run_until(2.0);
+    let made = h.calibrate().expect("calibrated");
+    h.run_until(made + 9.0);
+    let live = h.engine.status(h.now_s).calibration.made_at_s;
+    assert_eq!(live, Some(made));
+    let fx = h.command(EngineCommand::RecordStart {
+        dir: Some(dir.clone()),
+    });
+    assert!(matches!(fx.reply, Some(Ok(_))), "{:?}", fx.reply);
+    let start = h.now_s;
+    h.run_until(start + 3.0);
+    let fx = h.command(EngineCommand::RecordStop);
+    assert!(matches!(fx.reply, Some(Ok(_))), "{:?}", fx.reply);
+    for _ in 0..200 {
+        if h.engine.recording().is_none() {
+            break;
+        }
+        h.step(STEP_S);
+    }
+    let s = Session::open(&dir).expect("session");
+    let (cfg, _) = session_config(&s.meta, &ExportOptions::default()).expect("meta");
+    let (timeline, _) = recorded_timeline(&s, &cfg).expect("timeline");
+    let mut r = Replayer::open(&s, timeline).expect("replay");
+    let mut e = Engine::new(&cfg, EngineOptions::default());
+    r.begin(&mut e, 0.0);
+    let mut wall = 0.0;
+    let at = loop {
+        wall += 0.05;
+        let pos = r.pump(&mut e, wall);
+        e.on_frame(pos);
+        if let Some(m) = e.status(pos).calibration.made_at_s {
+            break (pos, m);
+        }
+        assert!(
+            wall < 10.0,
+            "the replay never took the recorded calibration"
+        );
+    };
+    let (pos, made_at) = at;
+    assert!(
+        (made_at - made).abs() < 1e-6,
+        "made at {made_at} s, live {made} s"
+    );
+    let age = pos - made_at;
+    assert!(
+        (9.0..9.6).contains(&age),
+        "age {age:.2} s at the replay's start"
+    );
 }
