@@ -124,7 +124,9 @@ def export_all(armcap, work, tag, session, mode):
     out = {}
     for fmt in ["csv", "sto", "osim", "mot"]:
         out[fmt] = work / f"{tag}.{fmt}"
-        run([armcap, "export", session, "--format", fmt, "-o", out[fmt], *flags])
+        # The model holds the body, not the motion: export refuses motion flags for it.
+        extra = [] if fmt == "osim" else flags
+        run([armcap, "export", session, "--format", fmt, "-o", out[fmt], *extra])
     return out
 
 

@@ -194,7 +194,7 @@ fn the_mot_carries_both_sides_coordinates_of_the_two_armed_model() {
         worst_elbow < 0.05,
         "MOT elbow off the CSV by {worst_elbow}°"
     );
-    let osim = export(&fx.session, Format::Osim, &opts);
+    let osim = export(&fx.session, Format::Osim, &ExportOptions::default());
     for needle in [
         "<Model name=\"armcap_arms\">",
         "<Body name=\"humerus_r\">",

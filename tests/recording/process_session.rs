@@ -189,8 +189,17 @@ fn a_sessions_samples_csv_is_processed_with_the_sessions_configuration() {
     let (shared, _) = run(&dir.join("samples.csv"), &["--heading", "shared"]);
     let (outside, _) = run(&loose, &[]);
     assert_eq!(in_session, independent, "the session's heading mode");
-    assert_ne!(in_session, shared, "shared headings would change the angles");
+    assert_ne!(
+        in_session, shared,
+        "shared headings would change the angles"
+    );
     // Outside a session, board quaternions (no raw channels) default to independent too.
-    let rows = |t: &str| t.lines().skip(1).take(50).map(str::to_string).collect::<Vec<_>>();
+    let rows = |t: &str| {
+        t.lines()
+            .skip(1)
+            .take(50)
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
     assert_eq!(rows(&outside), rows(&in_session));
 }
