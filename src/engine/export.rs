@@ -56,6 +56,10 @@ const STO_NEEDS_CALIBRATION: &str = "OpenSense reads every column of an orientat
      differ; pass --calibrate tpose@T --calibrate npose@T (T in session seconds), or \
      --heading shared if the orientations already share one heading (9-axis fusion)";
 
+/// Why `--segments` is refused for the ROM summary.
+const ROM_SEGMENTS: &str = "--segments has no effect on --format rom: joint angles do not \
+     depend on segment lengths (joint positions do, and the summary holds none)";
+
 /// What the STO export says when it does not know where the T-pose is.
 const STO_NEEDS_TPOSE: &str = "IMUPlacer calibrates on the first row, which must show the \
      T-pose, and this session does not hold the calibration's T-pose: pass --from T (session \
@@ -270,6 +274,9 @@ pub fn export_session(
         let (cfg, notes) = session_config(&session.meta, opts)?;
         crate::recording::osim::write_osim_body(&mut out, &cfg.body());
         return Ok((out, notes));
+    }
+    if format == Format::Rom && opts.segments_m.is_some() {
+        return Err(RecordingError::Unsupported(ROM_SEGMENTS.into()));
     }
     let (cfg, run) = run(session, opts)?;
     if format.needs_calibration() && run.timeline.is_none() {

@@ -331,6 +331,15 @@ fn rom_of_one_arm_of_the_session_is_that_sides_columns() {
             ..calibrated()
         },
     );
+    let segments = ExportOptions {
+        segments_m: Some([0.2, 0.2, 0.3, 0.3]),
+        ..calibrated()
+    };
+    let err = export_session(&fx.session, Format::Rom, &segments).expect_err("refused");
+    assert!(
+        err.to_string().contains("--segments has no effect"),
+        "{err}"
+    );
     let ((_, b), (lc, l)) = (rom(&both), rom(&left));
     assert_eq!(lc[6..], ["left_min_deg", "left_max_deg", "left_range_deg"]);
     assert_eq!(b.len(), l.len());

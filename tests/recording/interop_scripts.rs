@@ -195,6 +195,7 @@ fn opensense_tracks_both_arms_from_the_five_imu_file() {
     };
     assert_eq!(results.len(), 2, "right and left arm");
     for r in &results {
+        eprintln!("{r}");
         let cmp = &r["opensense_vs_csv"];
         for angle in ["shoulder_elevation", "elbow_flexion"] {
             let rms = cmp[angle]["rms_deg"].as_f64().expect("rms");
