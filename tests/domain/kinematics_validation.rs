@@ -19,7 +19,7 @@ use armcap::heading::{ElbowHeading, ElbowInput, Settings as HeadingSettings};
 use armcap::kinematics::{BodyModel, Side, joint_angles};
 use glam::{DQuat, DVec3};
 
-use crate::support::subject::{ArmPose, Rig, Rng, q14, segments};
+use crate::support::subject::{ArmPose, Rig, Rng, mirror, q14, segments};
 
 /// Realistic sensor model parameters.
 #[derive(Debug, Clone, Copy)]
@@ -35,6 +35,9 @@ struct SensorModel {
     /// The yaw drift starts at this time, s (0: already during the calibration poses at 0 and
     /// 5 s; 5.5: only after them, to show what the calibration itself picks up).
     drift_from_s: f64,
+    /// The arm on the bench: the left one's bench is the right one's mirror image (every
+    /// segment orientation mirrored in the sagittal plane), calibrated and read as a left arm.
+    side: Side,
 }
 
 const REALISTIC: SensorModel = SensorModel {
@@ -43,6 +46,7 @@ const REALISTIC: SensorModel = SensorModel {
     bench_misalign_deg: 2.0,
     samples_per_reading: 100,
     drift_from_s: 0.0,
+    side: Side::Right,
 };
 
 const RATE_HZ: f64 = 100.0;
@@ -80,7 +84,11 @@ impl Bench {
             for i in 0..3 {
                 rig.heading_rad[i] += self.drift_rad_per_s[i] * t_drift;
             }
-            let q = rig.sense(g, rng, self.model.noise_deg, true).map(q14);
+            let g = match self.model.side {
+                Side::Left => g.map(mirror),
+                Side::Right => *g,
+            };
+            let q = rig.sense(&g, rng, self.model.noise_deg, true).map(q14);
             for i in 0..3 {
                 out[i].push(q[i]);
             }
@@ -98,7 +106,7 @@ impl Bench {
         let n = self.hold(rng, &segments(DQuat::IDENTITY, ArmPose::N, false), 5.0, 51);
         let t = capture_pose(Pose::TPose, [&t[0], &t[1], &t[2]], 5.0).expect("T capture");
         let n = capture_pose(Pose::NPose, [&n[0], &n[1], &n[2]], 5.0).expect("N capture");
-        solve_tpose_npose(&t, &n, Side::Right, &settings).expect("solve")
+        solve_tpose_npose(&t, &n, self.model.side, &settings).expect("solve")
     }
 
     /// One reading over the held samples, through the product's calibration and angle code:
@@ -111,7 +119,7 @@ impl Bench {
         cal: &ArmCalibration,
         g: &[DQuat; 3],
         t_s: f64,
-        f: impl Fn(&[DQuat; 3]) -> f64,
+        f: impl Fn(&[DQuat; 3], Side) -> f64,
     ) -> f64 {
         let n = self.model.samples_per_reading;
         let s = self.hold(rng, g, t_s, n);
@@ -122,18 +130,25 @@ impl Bench {
             let seg: Vec<DQuat> = frames.iter().map(|fr| fr[i]).collect();
             average_orientation(&seg).expect("average")
         });
-        f(&mean)
+        f(&mean, self.model.side)
     }
 }
 
-fn elevation(g: &[DQuat; 3]) -> f64 {
-    let g = armcap::kinematics::SegmentOrientations::from_array(*g);
-    joint_angles(&BodyModel::default(), &g).shoulder_elevation_deg
+fn model(side: Side) -> BodyModel {
+    BodyModel {
+        side,
+        ..BodyModel::default()
+    }
 }
 
-fn inter_segment(g: &[DQuat; 3]) -> f64 {
+fn elevation(g: &[DQuat; 3], side: Side) -> f64 {
     let g = armcap::kinematics::SegmentOrientations::from_array(*g);
-    180.0 - joint_angles(&BodyModel::default(), &g).elbow_flexion_deg
+    joint_angles(&model(side), &g).shoulder_elevation_deg
+}
+
+fn inter_segment(g: &[DQuat; 3], side: Side) -> f64 {
+    let g = armcap::kinematics::SegmentOrientations::from_array(*g);
+    180.0 - joint_angles(&model(side), &g).elbow_flexion_deg
 }
 
 /// Test 1: from hanging, rotate the sensor arm in the frontal plane about the (misaligned)
@@ -247,7 +262,7 @@ fn hinge_corrected(rng: &mut Rng, model: SensorModel) -> Vec<(f64, f64)> {
             let seg: Vec<DQuat> = frames.iter().map(|fr| fr[i]).collect();
             average_orientation(&seg).expect("average")
         });
-        out.push((*deg, inter_segment(&mean)));
+        out.push((*deg, inter_segment(&mean, model.side)));
     }
     out
 }
@@ -273,6 +288,9 @@ fn table(
     acc
 }
 
+/// Both bench tests, and the hinge with the heading correction on, on either arm: far below the
+/// paper's errors (the left arm's bench is the right's mirror image, with sensors mounted at
+/// random as on the right).
 #[test]
 fn bench_tests_stay_far_below_the_papers_errors() {
     for (name, test) in [
@@ -281,13 +299,31 @@ fn bench_tests_stay_far_below_the_papers_errors() {
             single_sensor as fn(&mut Rng, SensorModel) -> _,
         ),
         ("hinge", hinge),
+        ("hinge, heading correction on", hinge_corrected),
     ] {
-        for (nominal, mean_pct, worst_pct) in table(8, REALISTIC, test) {
+        let right = table(8, REALISTIC, test);
+        let left = table(
+            8,
+            SensorModel {
+                side: Side::Left,
+                ..REALISTIC
+            },
+            test,
+        );
+        for (r, l) in right.iter().zip(&left) {
+            let (nominal, mean_pct, worst_pct) = *l;
             assert!(
                 worst_pct < 2.0,
-                "{name} at {nominal}°: worst {worst_pct:.2} %"
+                "{name}, left, at {nominal}°: worst {worst_pct:.2} %"
             );
-            assert!(mean_pct < 1.0, "{name} at {nominal}°: mean {mean_pct:.2} %");
+            assert!(
+                mean_pct < 1.0,
+                "{name}, left, at {nominal}°: mean {mean_pct:.2} %"
+            );
+            assert!(
+                r.2 < 2.0 && r.1 < 1.0,
+                "{name}, right, at {nominal}°: {r:?}"
+            );
         }
     }
 }
@@ -344,10 +380,12 @@ fn hinge_with_heading_correction() {
 #[test]
 fn readings_respond_to_the_bench_angle() {
     // Guard against a test that cannot fail: the readings must track the set angle.
-    let mut rng = Rng::new(5);
-    let readings = single_sensor(&mut rng, REALISTIC);
-    for w in readings.windows(2) {
-        assert!(w[1].1 - w[0].1 > 10.0, "{readings:?}");
+    for side in [Side::Right, Side::Left] {
+        let mut rng = Rng::new(5);
+        let readings = single_sensor(&mut rng, SensorModel { side, ..REALISTIC });
+        for w in readings.windows(2) {
+            assert!(w[1].1 - w[0].1 > 10.0, "{side:?}: {readings:?}");
+        }
     }
 }
 
@@ -376,6 +414,13 @@ fn print_validation_tables() {
     for (label, model) in [
         ("realistic without yaw drift, 1 s average", no_drift),
         ("realistic, 1 s average", REALISTIC),
+        (
+            "realistic, 1 s average, left arm",
+            SensorModel {
+                side: Side::Left,
+                ..REALISTIC
+            },
+        ),
         ("realistic, single sample", single_sample),
         (
             "realistic noise, 5°/min drift, 1 s average",
