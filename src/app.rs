@@ -118,11 +118,12 @@ pub struct FilterView {
 /// The heading correction, as the filter pane's bottom line and the header show it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct HeadingView {
-    /// `elbow` or `off` (empty before the first refresh).
+    /// `both`, `elbow`, `shoulder` or `off` (empty before the first refresh).
     pub mode: String,
     /// The elbow filter, while it runs (elbow mode, a calibration in force).
     pub elbow: Option<ElbowView>,
-    /// The shoulder drift detector, while a calibration with independent headings is in force.
+    /// The shoulder's heading (its filter, or the drift bound), while a calibration with
+    /// independent headings is in force.
     pub shoulder: Option<ShoulderView>,
 }
 
@@ -139,14 +140,33 @@ pub struct ElbowView {
     pub needs_motion: bool,
 }
 
-/// The shoulder drift detector's figures.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// The shoulder's heading figures.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ShoulderView {
     /// How far the torso/upper-arm heading may have drifted by now, degrees (plane and
     /// rotation).
     pub bound_deg: f64,
     /// A heading reset (`h`) is due.
     pub reset_due: bool,
+    /// The shoulder filter, when its correction is on.
+    pub filter: Option<ShoulderFilterView>,
+}
+
+/// The shoulder heading filter's figures.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ShoulderFilterView {
+    /// Upper-arm heading offset δ applied, degrees.
+    pub offset_deg: f64,
+    /// Its standard deviation, degrees.
+    pub sigma_deg: f64,
+    /// `tracking`, `needs motion` or `cannot see`.
+    pub state: &'static str,
+    /// The filter sees the heading (σ within its needs-motion threshold).
+    pub tracking: bool,
+    /// Updates by the rigid, joint-centre and range-of-motion measurements.
+    pub updates: [u64; 3],
+    /// The measurement that last moved δ (`rigid`, `centre`, `range_of_motion`).
+    pub last: Option<&'static str>,
 }
 
 /// One joint angle with its validity and range of motion.

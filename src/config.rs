@@ -148,23 +148,11 @@ pub struct CalibrationConfig {
     pub window_s: f64,
     /// Largest orientation spread within a window still counted as "still", degrees.
     pub stillness_deg: f64,
-    /// `elbow` (correct the forearm's heading from the elbow's 2-DOF constraint) or `off`.
-    /// Omitted: `elbow` with `independent` headings, `off` with `shared` ones (see
-    /// [`CalibrationConfig::heading_correction_mode`]).
+    /// `both`, `elbow` (correct the forearm's heading from the elbow's 2-DOF constraint),
+    /// `shoulder` (the upper arm's against the torso) or `off`. Omitted: see
+    /// [`Config::heading_correction_mode`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub heading_correction: Option<HeadingCorrection>,
-}
-
-impl CalibrationConfig {
-    /// The heading correction in force: the configured one, else `elbow` for `independent`
-    /// headings (6-axis sensors drift apart) and `off` for `shared` ones (a magnetometer keeps
-    /// them together).
-    pub fn heading_correction_mode(&self) -> HeadingCorrection {
-        self.heading_correction.unwrap_or(match self.heading {
-            HeadingMode::Independent => HeadingCorrection::Elbow,
-            HeadingMode::Shared => HeadingCorrection::Off,
-        })
-    }
 }
 
 impl Default for CalibrationConfig {
@@ -349,6 +337,25 @@ impl Config {
             .iter()
             .filter_map(|s| Some((s.id, s.segment.resolve(arms).ok()?, s.fusion)))
             .collect()
+    }
+
+    /// The heading correction in force: the configured one, else `both` for `independent`
+    /// headings (6-axis sensors drift apart), `elbow` for independent headings whose torso or
+    /// upper-arm sensor fuses a magnetometer (`host-9d`: the field holds their headings, the
+    /// shoulder's filter stays out) and `off` for `shared` ones (a magnetometer keeps them
+    /// together).
+    pub fn heading_correction_mode(&self) -> HeadingCorrection {
+        let magnetic = self.sensors.iter().any(|s| {
+            s.fusion == FusionMode::Host9d
+                && s.segment.segment != crate::kinematics::Segment::Forearm
+        });
+        self.calibration
+            .heading_correction
+            .unwrap_or(match self.calibration.heading {
+                HeadingMode::Independent if magnetic => HeadingCorrection::Elbow,
+                HeadingMode::Independent => HeadingCorrection::Both,
+                HeadingMode::Shared => HeadingCorrection::Off,
+            })
     }
 
     /// Calibration settings of the `[calibration]` table.

@@ -539,6 +539,7 @@ impl Engine {
                     side,
                     raw,
                     gyro_radps: self.pipeline.latest_gyro(side),
+                    accel_mps2: self.pipeline.latest_accel(side),
                     output: self.pipeline.arm_output(side),
                 })
                 .collect(),

@@ -102,38 +102,72 @@ pub use offline::{ElbowHeadingTrack, OfflineMode};
 pub use shoulder::{ShoulderDrift, ShoulderDriftSettings, ShoulderDriftStatus};
 pub use shoulder_filter::ShoulderHeading;
 pub use shoulder_settings::{
-    ShoulderHeadingStatus, ShoulderInput, ShoulderSettings, ShoulderUpdateCounts,
-    apply_heading_corrections,
+    ShoulderHeadingStatus, ShoulderInput, ShoulderMeasurement, ShoulderSettings,
+    ShoulderUpdateCounts, apply_heading_corrections,
 };
 pub use shoulder_track::ShoulderHeadingTrack;
 
-/// Which heading correction the pipeline applies (`calibration.heading_correction`).
+/// Which heading corrections the pipeline applies (`calibration.heading_correction`,
+/// `--heading-correction`): the elbow's and the shoulder's, each on or off.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum HeadingCorrection {
-    /// Estimate the forearm's heading from the elbow's 2-DOF constraint.
+    /// Both: the upper arm's heading from the shoulder's filter, the forearm's from the
+    /// elbow's 2-DOF constraint on top of it.
+    Both,
+    /// Estimate the forearm's heading from the elbow's 2-DOF constraint only.
     Elbow,
+    /// Estimate the upper arm's heading against the torso from the shoulder's filter only.
+    Shoulder,
     /// Use the calibrated headings as they are.
     Off,
+}
+
+impl HeadingCorrection {
+    /// Every value, in the order the flag lists them.
+    pub const ALL: [HeadingCorrection; 4] = [
+        HeadingCorrection::Both,
+        HeadingCorrection::Elbow,
+        HeadingCorrection::Shoulder,
+        HeadingCorrection::Off,
+    ];
+
+    /// The elbow's correction is applied.
+    pub fn elbow(self) -> bool {
+        matches!(self, HeadingCorrection::Both | HeadingCorrection::Elbow)
+    }
+
+    /// The shoulder's correction is applied.
+    pub fn shoulder(self) -> bool {
+        matches!(self, HeadingCorrection::Both | HeadingCorrection::Shoulder)
+    }
+
+    /// Its name in config files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            HeadingCorrection::Both => "both",
+            HeadingCorrection::Elbow => "elbow",
+            HeadingCorrection::Shoulder => "shoulder",
+            HeadingCorrection::Off => "off",
+        }
+    }
 }
 
 impl FromStr for HeadingCorrection {
     type Err = ParseNameError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "elbow" => Ok(HeadingCorrection::Elbow),
-            "off" => Ok(HeadingCorrection::Off),
-            _ => Err(ParseNameError::new("heading correction", s, "elbow, off")),
-        }
+        HeadingCorrection::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                ParseNameError::new("heading correction", s, "both, elbow, shoulder, off")
+            })
     }
 }
 
 impl fmt::Display for HeadingCorrection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            HeadingCorrection::Elbow => "elbow",
-            HeadingCorrection::Off => "off",
-        })
+        f.write_str(self.name())
     }
 }
 

@@ -1,13 +1,17 @@
 //! The signal chain: per-sensor orientation (the board's quaternion or host fusion) → the
-//! elbow heading correction → the calibration it is given → kinematics, for every arm of the
-//! body.
+//! calibration it is given → the shoulder and elbow heading corrections → kinematics, for
+//! every arm of the body.
 //!
 //! One `Pipeline` serves live, replay and every offline run, inside the session engine. The
 //! sensors are slots keyed by their segment of the body; each tracked arm is an `ArmChain`
-//! over three of them (the torso's shared), with its own heading correction: with
-//! `calibration.heading_correction = elbow` each forearm's heading is corrected from its
-//! elbow's constraint before kinematics ([`crate::heading`], bookkeeping in
-//! `pipeline::heading`). Pure and time-injected (sample times on the session clock).
+//! over three of them (the torso's shared), with its own heading corrections
+//! (`calibration.heading_correction`): with `shoulder` (or `both`) each upper arm's heading
+//! against the torso is estimated by the shoulder's filter (from orientations, gyros and
+//! accelerometers) and turns the upper arm and the forearm; with `elbow` (or `both`) each
+//! forearm's heading is corrected from its elbow's constraint, the elbow being told the
+//! humerus's axial rotation read with the shoulder's correction ([`crate::heading`],
+//! bookkeeping in `pipeline::heading`). Pure and time-injected (sample times on the session
+//! clock).
 //!
 //! Owns the per-sensor slots and what flows through them. Must not own the calibration's
 //! lifecycle (captures, undo, records, set-up checks), health accounting, the magnetometer
@@ -69,6 +73,8 @@ struct Slot {
     settling: bool,
     /// The latest sample's gyro, rad/s, sensor frame (if it had one).
     gyro_radps: Option<[f64; 3]>,
+    /// The latest sample's accelerometer, m/s², sensor frame (if it had one).
+    accel_mps2: Option<[f64; 3]>,
     /// The host filter's heading offset when the current calibration was made, rad.
     delta_at_calibration: Option<f64>,
     /// Hard/soft-iron correction applied to this sensor's magnetometer.
@@ -88,6 +94,7 @@ impl Slot {
             orientation_t_s: None,
             settling: false,
             gyro_radps: None,
+            accel_mps2: None,
             delta_at_calibration: None,
             mag_cal: None,
         }
@@ -115,14 +122,14 @@ impl Pipeline {
     /// A chain for `cfg`'s sensors, body and heading correction, uncalibrated.
     pub fn new(cfg: &Config) -> Self {
         let body = cfg.body();
-        let mode = cfg.calibration.heading_correction_mode();
+        let mode = cfg.heading_correction_mode();
         Pipeline {
             arms: body
                 .arms
                 .iter()
                 .map(|&model| ArmChain {
                     model,
-                    heading: heading::HeadingState::new(mode),
+                    heading: heading::HeadingState::new(mode, model),
                 })
                 .collect(),
             body,
@@ -149,6 +156,7 @@ impl Pipeline {
         slot.last_t_s = Some(ts.host_time_s);
         slot.settling = ts.sample.flags.has(SampleFlags::SETTLING);
         slot.gyro_radps = ts.sample.gyro_radps;
+        slot.accel_mps2 = ts.sample.accel_mps2;
         let segment = slot.segment;
         if let Some(q) = q {
             slot.orientation = Some(q);
@@ -158,27 +166,32 @@ impl Pipeline {
         q.map(|q| (segment, q))
     }
 
-    /// Give an arm sample to its arm's heading correction (after its orientation was stored).
+    /// Give a sample to its arm's heading correction (after its orientation was stored); a
+    /// torso sample to every arm's.
     fn feed_heading(&mut self, segment: BodySegment, ts: &TimedSample) {
+        let (t, s) = (ts.host_time_s, &ts.sample);
+        if segment.is_torso() {
+            for chain in &mut self.arms {
+                chain
+                    .heading
+                    .note_sample(Segment::Torso, t, s.gyro_radps, s.accel_mps2);
+            }
+            return;
+        }
         let arms = self.body.kind();
-        let Some(side) = segment
-            .side
-            .or(arms.single())
-            .filter(|_| !segment.is_torso())
-        else {
+        let Some(side) = segment.side.or(arms.single()) else {
             return;
         };
-        let arm = [Segment::UpperArm, Segment::Forearm]
-            .map(|s| self.raw_orientation(BodySegment::of(s, side, arms)));
+        let arm = self.raw_orientations(side);
         let cal = self.calibration.as_ref().and_then(|c| c.arm(side));
         let Some(chain) = self.arms.iter_mut().find(|a| a.model.side == side) else {
             return;
         };
         chain
             .heading
-            .note_sample(segment.segment, ts.host_time_s, ts.sample.gyro_radps);
-        if let (Some(cal), [Some(ua), Some(fa)]) = (cal, arm) {
-            chain.heading.update(ts.host_time_s, cal, [ua, fa]);
+            .note_sample(segment.segment, t, s.gyro_radps, s.accel_mps2);
+        if let (Some(cal), Some(raw)) = (cal, arm) {
+            chain.heading.update(t, cal, &chain.model, raw);
         }
     }
 
@@ -302,6 +315,15 @@ impl Pipeline {
             .map(|seg| self.slot_of(seg).and_then(|s| s.gyro_radps))
     }
 
+    /// The latest accelerometer reading of the sensor on each segment of the arm on `side`
+    /// ([`Segment::ALL`] order), m/s².
+    pub fn latest_accel(&self, side: Side) -> [Option<[f64; 3]>; 3] {
+        self.body
+            .kind()
+            .arm_segments(side)
+            .map(|seg| self.slot_of(seg).and_then(|s| s.accel_mps2))
+    }
+
     /// True when any sensor's latest sample carried the device's SETTLING flag.
     pub fn any_settling(&self) -> bool {
         self.slots.iter().any(|s| s.settling)
@@ -393,13 +415,13 @@ impl Pipeline {
             return false;
         }
         for (chain, state) in self.arms.iter_mut().zip(states) {
-            chain.heading = state;
+            chain.heading = state.adopted(chain.model);
         }
         true
     }
 
-    /// Switch the heading correction (`elbow` / `off`) at run time. The estimate keeps running
-    /// while off, so switching on applies a current one at once.
+    /// Switch the heading corrections (`both` / `elbow` / `shoulder` / `off`) at run time. The
+    /// estimates keep running while off, so switching one on applies a current one at once.
     pub fn set_heading_correction(&mut self, mode: crate::heading::HeadingCorrection) {
         for chain in &mut self.arms {
             chain.heading.set_mode(mode);

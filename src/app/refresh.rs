@@ -6,7 +6,7 @@
 
 use super::{
     AnglesView, App, ArmView, CalibrationView, ElbowView, FigureView, FilterView, GuidedView,
-    HeadingView, LinkView, RecordingView, SensorView, ShoulderView,
+    HeadingView, LinkView, RecordingView, SensorView, ShoulderFilterView, ShoulderView,
 };
 use crate::calibration::Pose;
 use crate::config::Config;
@@ -214,6 +214,16 @@ fn heading_view(h: &HeadingStatus) -> HeadingView {
         shoulder: h.shoulder.map(|s| ShoulderView {
             bound_deg: s.bound_deg,
             reset_due: s.reset_due,
+            filter: s.state.map(|state| ShoulderFilterView {
+                offset_deg: s.offset_deg.unwrap_or(0.0),
+                sigma_deg: s.sigma_deg.unwrap_or(0.0),
+                state: state.word(),
+                tracking: state == crate::engine::status::ShoulderState::Tracking,
+                updates: s
+                    .updates
+                    .map_or([0; 3], |u| [u.rigid, u.centre, u.range_of_motion]),
+                last: s.last_measurement.map(|m| m.name()),
+            }),
         }),
     }
 }

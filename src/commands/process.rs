@@ -263,11 +263,11 @@ fn csv_options(args: &ProcessArgs) -> anyhow::Result<ProcessOptions> {
     .apply(&mut cfg);
     crate::config::validate(&cfg)
         .map_err(|(key, msg)| anyhow::anyhow!("command line: {key}: {msg}"))?;
-    let correction = cfg.calibration.heading_correction_mode();
+    let correction = cfg.heading_correction_mode();
     if args.causal && correction == crate::heading::HeadingCorrection::Off {
         anyhow::bail!(
             "--causal says how the heading correction is applied, and it is off here (turn it \
-             on with --heading-correction elbow)"
+             on with --heading-correction both)"
         );
     }
     let mut aliases = args.sensor.clone();

@@ -325,28 +325,37 @@ mod tests {
 
     #[test]
     fn heading_correction_defaults_follow_the_heading_mode_and_is_validated() {
-        let c = parse(Path::new("t.toml"), "").expect("parse");
+        let mode = |raw: &str| {
+            parse(Path::new("t.toml"), raw)
+                .expect("parse")
+                .heading_correction_mode()
+        };
+        assert_eq!(mode(""), HeadingCorrection::Both);
         assert_eq!(
-            c.calibration.heading_correction_mode(),
-            HeadingCorrection::Elbow
-        );
-        let c = parse(Path::new("t.toml"), "[calibration]\nheading = \"shared\"\n").expect("ok");
-        assert_eq!(
-            c.calibration.heading_correction_mode(),
+            mode("[calibration]\nheading = \"shared\"\n"),
             HeadingCorrection::Off
         );
+        let magnetic = "[[sensor]]\nid = 0\nsegment = \"torso\"\nfusion = \"host-9d\"\n\
+                        [[sensor]]\nid = 1\nsegment = \"upper_arm\"\nfusion = \"host-9d\"\n\
+                        [[sensor]]\nid = 2\nsegment = \"forearm\"\nfusion = \"host-9d\"\n";
+        assert_eq!(mode(magnetic), HeadingCorrection::Elbow);
         let raw = "[calibration]\nheading = \"shared\"\nheading_correction = \"elbow\"\n";
-        let c = parse(Path::new("t.toml"), raw).expect("parse");
-        assert_eq!(
-            c.calibration.heading_correction_mode(),
-            HeadingCorrection::Elbow
-        );
-        let e = err("[calibration]\nheading_correction = \"shoulder\"\n");
+        assert_eq!(mode(raw), HeadingCorrection::Elbow);
+        for m in ["shoulder", "elbow", "both", "off"] {
+            let raw = format!("[calibration]\nheading_correction = \"{m}\"\n");
+            assert_eq!(mode(&raw).to_string(), m);
+        }
+        let e = err("[calibration]\nheading_correction = \"wrist\"\n");
         assert!(
             e.starts_with("t.toml:2: calibration.heading_correction"),
             "{e}"
         );
-        assert!(e.contains("elbow") && e.contains("off"), "{e}");
+        assert!(e.contains("shoulder") && e.contains("both"), "{e}");
+        let e = err("[calibration]\nheading = \"shared\"\nheading_correction = \"both\"\n");
+        assert!(
+            e.starts_with("t.toml:3: calibration.heading_correction: both corrects the shoulder"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -99,6 +99,16 @@ fn validate_body_and_calibration(c: &Config) -> Result<(), (String, String)> {
         still > 0.0 && still <= crate::cli::values::MAX_STILLNESS_DEG,
         "calibration.stillness_deg",
         "must be within (0, 30]° (as --stillness-deg)",
+    )?;
+    let correction = c.heading_correction_mode();
+    check(
+        !correction.shoulder()
+            || c.calibration.heading == crate::calibration::HeadingMode::Independent,
+        "calibration.heading_correction",
+        &format!(
+            "{correction} corrects the shoulder's heading drift, which shared (magnetometer) \
+             headings do not have: use elbow or off, or calibration.heading = \"independent\""
+        ),
     )
 }
 

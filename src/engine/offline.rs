@@ -348,12 +348,13 @@ pub fn run(
     }
     let mut engine = drive.run(sampling, timeline.as_ref());
     let mut frames = engine.take_frames();
-    let elbow =
-        cfg.calibration.heading_correction_mode() == crate::heading::HeadingCorrection::Elbow;
-    if let (true, false, Some(t)) = (elbow, opts.causal, &timeline) {
-        super::heading::smooth_elbow(&mut frames, t, &cfg.body());
-        notes
-            .push("elbow heading correction: forward–backward smoothed (--causal: as live)".into());
+    let correction = cfg.heading_correction_mode();
+    let on = correction != crate::heading::HeadingCorrection::Off;
+    if let (true, false, Some(t)) = (on, opts.causal, &timeline) {
+        super::heading::smooth_headings(&mut frames, t, &cfg.body(), correction);
+        notes.push(format!(
+            "{correction} heading correction: forward–backward smoothed (--causal: as live)"
+        ));
     }
     let rate_hz = match engine.sampling() {
         Some(Sampling::Grid { rate_hz }) => Some(rate_hz),

@@ -35,6 +35,9 @@ pub struct ArmFrame {
     pub raw: [DQuat; 3],
     /// Each of those sensors' latest gyro reading, rad/s, sensor frame (when it sends one).
     pub gyro_radps: [Option<[f64; 3]>; 3],
+    /// Each of those sensors' latest accelerometer reading, m/s², sensor frame (when it sends
+    /// one).
+    pub accel_mps2: [Option<[f64; 3]>; 3],
     /// The calibrated arm; `None` before a calibration.
     pub output: Option<ArmState>,
 }

@@ -20,7 +20,7 @@ use serde::ser::{SerializeMap, Serializer};
 use crate::acquisition::health::SensorState;
 use crate::calibration::{CalibrationMethod, HeadingMode, Pose};
 use crate::fusion::Mode;
-use crate::heading::HeadingCorrection;
+use crate::heading::{HeadingCorrection, ShoulderMeasurement, ShoulderUpdateCounts};
 use crate::kinematics::{Arms, BodySegment, Side};
 use crate::protocol::Protocol;
 
@@ -490,11 +490,12 @@ pub struct MagFieldStatus {
 /// The heading correction object.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct HeadingStatus {
-    /// `elbow` or `off`.
+    /// `both`, `elbow`, `shoulder` or `off`.
     pub mode: HeadingCorrection,
     /// The elbow filter, once calibrated (it runs even when off).
     pub elbow: Option<ElbowStatus>,
-    /// The shoulder's heading drift estimate (independent headings only).
+    /// The shoulder's heading: its filter when on, else the drift bound (independent headings
+    /// only).
     pub shoulder: Option<ShoulderStatus>,
 }
 
@@ -521,24 +522,69 @@ pub struct ElbowStatus {
     pub active: bool,
 }
 
-/// The shoulder's heading drift.
+/// The shoulder's heading: the shoulder filter's estimate when its correction is on, else the
+/// drift bound that follows the elbow's measured drift.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ShoulderStatus {
-    /// Expected (RMS) torso/upper-arm heading error by now, °.
+    /// Expected (RMS) torso/upper-arm heading error by now, °: the filter's σ when it runs.
     #[serde(serialize_with = "round1")]
     pub expected_deg: f64,
     /// Time since the shoulder's headings were set, s.
     #[serde(serialize_with = "round1")]
     pub since_reset_s: f64,
-    /// The bound matters and a heading reset would fix it (not for a calibration whose arm
-    /// headings were never seen: that needs `c`).
+    /// A heading reset would fix what the bound says (the filter cannot see the heading, or
+    /// without it the bound matters); never for a calibration whose arm headings were never
+    /// seen: that needs `c`.
     pub reset_due: bool,
     /// Always false: elevation is measured from vertical, which no heading error moves.
     pub elevation_affected: bool,
-    /// How far the torso/upper-arm heading may have drifted by now (a two-sigma bound that
-    /// follows the elbow's measured drift), °.
+    /// How far the torso/upper-arm heading may be off by now, a two-sigma bound (the filter's
+    /// 2σ when it runs, else one that follows the elbow's measured drift), °.
     #[serde(serialize_with = "round1")]
     pub bound_deg: f64,
+    /// The shoulder filter's correction is applied to the angles.
+    pub applied: bool,
+    /// The shoulder filter's state (`null` when its correction is off).
+    pub state: Option<ShoulderState>,
+    /// The upper arm's heading offset δ against the torso, °.
+    #[serde(serialize_with = "round2_opt")]
+    pub offset_deg: Option<f64>,
+    /// Its standard deviation, °.
+    #[serde(serialize_with = "round2_opt")]
+    pub sigma_deg: Option<f64>,
+    /// The torso and upper-arm sensors' relative drift rate, °/min.
+    #[serde(serialize_with = "round2_opt")]
+    pub drift_deg_per_min: Option<f64>,
+    /// Updates per measurement since the calibration.
+    pub updates: Option<ShoulderUpdateCounts>,
+    /// The measurement that last moved δ (`rigid`, `centre`, `range_of_motion`).
+    pub last_measurement: Option<ShoulderMeasurement>,
+    /// Seconds since a measurement last moved δ.
+    #[serde(serialize_with = "round1_opt")]
+    pub last_update_age_s: Option<f64>,
+}
+
+/// What the shoulder filter can say.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShoulderState {
+    /// σ within `needs_motion_sigma_deg`: the heading is seen.
+    Tracking,
+    /// σ above it: lean or turn the trunk with the arm still, or move the arm.
+    NeedsMotion,
+    /// σ above `cannot_see_sigma_deg`: press `h` (a heading reset).
+    CannotSee,
+}
+
+impl ShoulderState {
+    /// Its word on the filter pane.
+    pub fn word(self) -> &'static str {
+        match self {
+            ShoulderState::Tracking => "tracking",
+            ShoulderState::NeedsMotion => "needs motion",
+            ShoulderState::CannotSee => "cannot see",
+        }
+    }
 }
 
 /// The recording object.

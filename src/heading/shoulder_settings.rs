@@ -159,6 +159,29 @@ pub struct ShoulderUpdateCounts {
     pub range_of_motion: u64,
 }
 
+/// A measurement of the shoulder heading filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShoulderMeasurement {
+    /// Rigid constraint (shoulder still, trunk turning about a horizontal axis).
+    Rigid,
+    /// Joint-centre constraint (the glenohumeral centre accelerating horizontally).
+    Centre,
+    /// Range-of-motion prior (the pose outside the shoulder's range).
+    RangeOfMotion,
+}
+
+impl ShoulderMeasurement {
+    /// Its name in the status and the filter pane.
+    pub fn name(self) -> &'static str {
+        match self {
+            ShoulderMeasurement::Rigid => "rigid",
+            ShoulderMeasurement::Centre => "centre",
+            ShoulderMeasurement::RangeOfMotion => "range_of_motion",
+        }
+    }
+}
+
 /// What the filter pane and the headless JSON show about the shoulder heading correction.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ShoulderHeadingStatus {
@@ -185,4 +208,6 @@ pub struct ShoulderHeadingStatus {
     pub upper_arm_lever_m: [f64; 3],
     /// Updates per measurement since the last reset.
     pub updates: ShoulderUpdateCounts,
+    /// The measurement that last moved δ since the last reset, if any.
+    pub last_measurement: Option<ShoulderMeasurement>,
 }

@@ -1,21 +1,25 @@
-//! The pipeline's heading correction of one arm: feeds its elbow filter from each arm sample,
-//! keeps it consistent with the arm's calibration in force, and applies it before kinematics.
+//! The pipeline's heading correction of one arm: feeds its shoulder and elbow filters from each
+//! arm sample, keeps them consistent with the arm's calibration in force, and applies them
+//! before kinematics.
 //!
 //! Owns the bookkeeping between [`crate::heading`] and the calibration: which calibration the
-//! filter's state refers to, and whether a change of calibration is a new solve (reset) or only
-//! new headings (rebase). Must not own the maths.
+//! filters' state refers to, and whether a change of calibration is a new solve (reset), a
+//! heading reset (`h`: the shoulder takes it as a measurement) or only new headings (rebase).
+//! Must not own the maths.
 
 use glam::DQuat;
 use serde::Serialize;
 
-use crate::calibration::{ArmCalibration, HeadingMode};
+use crate::calibration::{ArmCalibration, CalibrationMethod, HeadingMode};
 use crate::heading::{
-    ElbowHeading, ElbowHeadingStatus, ElbowInput, HeadingCorrection, Settings, ShoulderDrift,
-    ShoulderDriftSettings, ShoulderDriftStatus, segment_rate,
+    Correction, ElbowHeading, ElbowHeadingStatus, ElbowInput, HeadingCorrection, Settings,
+    ShoulderDrift, ShoulderDriftSettings, ShoulderDriftStatus, ShoulderHeading,
+    ShoulderHeadingStatus, ShoulderInput, ShoulderSettings, apply_heading_corrections,
+    segment_rate,
 };
-use crate::kinematics::{Segment, SegmentOrientations, wrap_pi};
+use crate::kinematics::{BodyModel, Segment, SegmentOrientations, joint_angles, wrap_pi};
 
-/// Gyro readings of the two arm sensors this far apart in time are not used as a pair, s.
+/// Gyro readings of the arm's sensors this far apart in time are not used together, s.
 const MAX_GYRO_PAIR_AGE_S: f64 = 0.05;
 
 /// What the filter pane and the headless JSON show about heading correction.
@@ -23,13 +27,15 @@ const MAX_GYRO_PAIR_AGE_S: f64 = 0.05;
 pub struct HeadingCorrectionStatus {
     /// `calibration.heading_correction` in force.
     pub mode: HeadingCorrection,
-    /// The elbow filter, when the mode is `elbow` and a calibration is in force.
+    /// The elbow filter, when the mode applies it and a calibration is in force.
     pub elbow: Option<ElbowHeadingStatus>,
-    /// The shoulder drift detector, when a calibration with independent headings is in force.
-    pub shoulder: Option<ShoulderDriftStatus>,
+    /// The shoulder filter, when the mode applies it and a calibration is in force.
+    pub shoulder: Option<ShoulderHeadingStatus>,
+    /// The shoulder drift bound, when a calibration with independent headings is in force.
+    pub shoulder_drift: Option<ShoulderDriftStatus>,
 }
 
-/// The calibration the filter's state refers to.
+/// The calibration the filters' state refers to.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Basis {
     mounting: [DQuat; 3],
@@ -37,44 +43,60 @@ struct Basis {
     independent: bool,
 }
 
-/// A sensor's latest gyro reading and its time.
-type GyroReading = Option<(f64, [f64; 3])>;
+/// A sensor's latest raw channels and their time: (t, gyro rad/s, accelerometer m/s²).
+type RawReading = Option<(f64, [f64; 3], Option<[f64; 3]>)>;
 
-/// Heading-correction state of a [`super::Pipeline`].
+/// Heading-correction state of a [`super::Pipeline`]'s arm.
 /// It serialises whole, so a recording can carry it in and a replay continue it.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct HeadingState {
     mode: HeadingCorrection,
     elbow: ElbowHeading,
-    shoulder: ShoulderDrift,
+    /// The shoulder filter (absent in states recorded before it existed: a new one is made).
+    #[serde(default, rename = "shoulder_filter")]
+    shoulder: Option<ShoulderHeading>,
+    #[serde(rename = "shoulder")]
+    drift: ShoulderDrift,
     basis: Option<Basis>,
-    gyro: [GyroReading; 2],
+    /// Torso, upper arm, forearm ([`Segment::ALL`] order).
+    #[serde(default)]
+    raw: [RawReading; 3],
     /// Each arm sensor has a sample the filter has not seen: a pair is fed only when both do,
     /// so its two orientations are from the same acquisition cycle.
     fresh: [bool; 2],
 }
 
 impl HeadingState {
-    /// State for `mode`, uncalibrated.
-    pub fn new(mode: HeadingCorrection) -> Self {
+    /// State for `mode` and the arm of `model`, uncalibrated.
+    pub fn new(mode: HeadingCorrection, model: BodyModel) -> Self {
         HeadingState {
             mode,
             elbow: ElbowHeading::new(Settings::DEFAULT),
-            shoulder: ShoulderDrift::new(ShoulderDriftSettings::DEFAULT),
+            shoulder: Some(ShoulderHeading::new(ShoulderSettings::DEFAULT, model)),
+            drift: ShoulderDrift::new(ShoulderDriftSettings::DEFAULT),
             basis: None,
-            gyro: [None; 2],
+            raw: [None; 3],
             fresh: [false; 2],
         }
     }
 
-    /// Switch the correction on or off. The filter runs either way once calibrated (so switching
-    /// it on shows a current estimate at once); it is only applied when on.
+    /// A state read from a recording for the arm of `model`: one recorded before the shoulder
+    /// filter existed gets a fresh one.
+    pub fn adopted(mut self, model: BodyModel) -> Self {
+        self.shoulder
+            .get_or_insert_with(|| ShoulderHeading::new(ShoulderSettings::DEFAULT, model));
+        self
+    }
+
+    /// Switch the corrections on or off. The filters run either way once calibrated (so
+    /// switching one on shows a current estimate at once); each is applied only when on.
     pub fn set_mode(&mut self, mode: HeadingCorrection) {
         self.mode = mode;
     }
 
     /// The calibration in force may have changed (after a solve, a heading reset, an undo or an
-    /// adopted calibration): a new solve resets the filter, new headings only rebase it.
+    /// adopted calibration): a new solve resets the filters, new headings only rebase them; a
+    /// heading reset (same mountings, solved by `h`) is also the shoulder's measurement.
     pub fn sync(&mut self, calibration: Option<&ArmCalibration>, now_s: f64) {
         let new = calibration.map(|c| Basis {
             mounting: c.mounting,
@@ -84,74 +106,131 @@ impl HeadingState {
         if new == self.basis {
             return;
         }
+        let heading_reset =
+            calibration.is_some_and(|c| c.quality.method == CalibrationMethod::HeadingReset);
         match (self.basis, new) {
             (_, None) => {
                 self.elbow.reset();
-                self.shoulder.clear();
+                self.drift.clear();
+                self.shoulder_mut().reset();
             }
             (Some(old), Some(n)) if old.mounting == n.mounting => {
                 let change = |s: Segment| n.heading_rad[s.index()] - old.heading_rad[s.index()];
                 self.elbow.rebase(wrap_pi(
                     change(Segment::Forearm) - change(Segment::UpperArm),
                 ));
-                self.shoulder
-                    .reset(now_s, self.elbow.correction().offset_rad);
+                let shoulder = wrap_pi(change(Segment::UpperArm) - change(Segment::Torso));
+                if heading_reset {
+                    self.shoulder_mut().heading_reset(shoulder);
+                } else {
+                    self.shoulder_mut().rebase(shoulder);
+                }
+                self.drift.reset(now_s, self.elbow.correction().offset_rad);
             }
             (_, Some(_)) => {
                 self.elbow.reset();
-                self.shoulder.reset(now_s, 0.0);
+                self.drift.reset(now_s, 0.0);
+                self.shoulder_mut().reset();
             }
         }
         self.basis = new;
     }
 
-    /// Note a sample of the sensor on `segment` at `t_s` and its gyro reading, if any (rad/s,
-    /// sensor frame).
-    pub fn note_sample(&mut self, segment: Segment, t_s: f64, gyro: Option<[f64; 3]>) {
-        let i = match segment {
-            Segment::UpperArm => 0,
-            Segment::Forearm => 1,
-            Segment::Torso => return,
-        };
-        self.gyro[i] = gyro.map(|g| (t_s, g));
-        self.fresh[i] = true;
+    fn shoulder_mut(&mut self) -> &mut ShoulderHeading {
+        self.shoulder.get_or_insert_with(|| {
+            ShoulderHeading::new(ShoulderSettings::DEFAULT, BodyModel::default())
+        })
     }
 
-    /// Feed the filter at `t_s` with the raw upper-arm and forearm orientations, once both
-    /// sensors have a new sample (whatever the mode, once calibrated).
-    pub fn update(&mut self, t_s: f64, calibration: &ArmCalibration, raw: [DQuat; 2]) {
+    /// Note a sample of the sensor on `segment` at `t_s` and its raw channels, if any (rad/s
+    /// and m/s², sensor frame).
+    pub fn note_sample(
+        &mut self,
+        segment: Segment,
+        t_s: f64,
+        gyro: Option<[f64; 3]>,
+        accel: Option<[f64; 3]>,
+    ) {
+        self.raw[segment.index()] = gyro.map(|g| (t_s, g, accel));
+        match segment {
+            Segment::UpperArm => self.fresh[0] = true,
+            Segment::Forearm => self.fresh[1] = true,
+            Segment::Torso => {}
+        }
+    }
+
+    /// Feed the filters at `t_s` with the raw torso, upper-arm and forearm orientations, once
+    /// both arm sensors have a new sample (whatever the mode, once calibrated). With the
+    /// shoulder's correction on, the elbow is told the humerus's axial rotation read with it.
+    pub fn update(
+        &mut self,
+        t_s: f64,
+        calibration: &ArmCalibration,
+        model: &BodyModel,
+        raw: [DQuat; 3],
+    ) {
         if self.basis.is_none() || self.fresh != [true; 2] {
             return;
         }
         self.fresh = [false; 2];
-        let g = calibration.apply(&[DQuat::IDENTITY, raw[0], raw[1]]);
-        let rates = match self.gyro {
-            [Some((tu, wu)), Some((tf, wf))]
-                if (tu - t_s).abs().max((tf - t_s).abs()) <= MAX_GYRO_PAIR_AGE_S =>
-            {
-                let m = calibration.mounting;
-                Some([
-                    segment_rate(m[Segment::UpperArm.index()], wu),
-                    segment_rate(m[Segment::Forearm.index()], wf),
-                ])
-            }
-            _ => None,
+        let g = calibration.apply(&raw);
+        let m = calibration.mounting;
+        let recent = |r: RawReading| r.filter(|(t, ..)| (t - t_s).abs() <= MAX_GYRO_PAIR_AGE_S);
+        let [torso, ua, fa] = self.raw.map(recent);
+        let rates = |a: RawReading, b: RawReading, i: [usize; 2]| {
+            Some([segment_rate(m[i[0]], a?.1), segment_rate(m[i[1]], b?.1)])
         };
+        let accel = torso
+            .zip(ua)
+            .and_then(|(t, u)| Some([segment_rate(m[0], t.2?), segment_rate(m[1], u.2?)]));
+        let shoulder_input = ShoulderInput {
+            torso: g.torso,
+            upper_arm: g.upper_arm,
+            rates_segment_radps: rates(torso, ua, [0, 1]),
+            accel_segment_mps2: accel,
+        };
+        let shoulder = self.shoulder_mut();
+        shoulder.update(t_s, &shoulder_input);
+        let shoulder_correction = shoulder.correction();
         let input = ElbowInput {
             upper_arm: g.upper_arm,
             forearm: g.forearm,
-            rates_segment_radps: rates,
+            rates_segment_radps: rates(ua, fa, [1, 2]),
         };
-        self.elbow.update(t_s, &input);
+        if self.mode.shoulder() {
+            let turned = apply_heading_corrections(&g, &shoulder_correction, &Correction::NONE);
+            let rotation = joint_angles(model, &turned)
+                .shoulder_rotation_deg
+                .to_radians();
+            self.elbow
+                .update_with_humeral_rotation(t_s, &input, Some(rotation));
+        } else {
+            self.elbow.update(t_s, &input);
+        }
         let c = self.elbow.correction();
-        self.shoulder.update(t_s, c.offset_rad, c.sigma_rad);
+        self.drift.update(t_s, c.offset_rad, c.sigma_rad);
     }
 
-    /// Turn the forearm's world frame by the current estimate (no-op when off or uncalibrated).
+    /// Turn the upper arm's and the forearm's world frames by the estimates in force (no-op
+    /// when off or uncalibrated).
     pub fn apply(&self, segments: &mut SegmentOrientations) {
-        if self.mode == HeadingCorrection::Elbow && self.basis.is_some() {
-            segments.forearm = (self.elbow.forearm_correction() * segments.forearm).normalize();
+        if self.basis.is_none() {
+            return;
         }
+        let shoulder = match (&self.shoulder, self.mode.shoulder()) {
+            (Some(s), true) => s.correction(),
+            _ => Correction::NONE,
+        };
+        let elbow = if self.mode.elbow() {
+            self.elbow.correction()
+        } else {
+            Correction::NONE
+        };
+        let g = apply_heading_corrections(segments, &shoulder, &elbow);
+        if self.mode.shoulder() {
+            segments.upper_arm = g.upper_arm.normalize();
+        }
+        segments.forearm = g.forearm.normalize();
     }
 
     /// For the filter pane and the headless JSON.
@@ -160,9 +239,13 @@ impl HeadingState {
         let independent = self.basis.is_some_and(|b| b.independent);
         HeadingCorrectionStatus {
             mode: self.mode,
-            elbow: (self.mode == HeadingCorrection::Elbow && calibrated)
-                .then(|| self.elbow.status()),
-            shoulder: self.shoulder.status().filter(|_| independent),
+            elbow: (self.mode.elbow() && calibrated).then(|| self.elbow.status()),
+            shoulder: self
+                .shoulder
+                .as_ref()
+                .filter(|_| self.mode.shoulder() && calibrated)
+                .map(ShoulderHeading::status),
+            shoulder_drift: self.drift.status().filter(|_| independent),
         }
     }
 }

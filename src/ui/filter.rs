@@ -1,6 +1,7 @@
 //! Filter-status pane: where each orientation comes from and whether its filter can be trusted;
 //! its bottom line is the heading correction (the elbow filter's forearm offset and confidence,
-//! the shoulder's expected heading error).
+//! the shoulder filter's upper-arm offset, confidence, state and measurements, or without it
+//! the shoulder's drift bound).
 
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Rect};
@@ -52,7 +53,7 @@ pub fn heading_line(h: &HeadingView) -> Option<(String, Level)> {
     }
     let mut level = Level::Ok;
     let elbow = match (&h.elbow, h.mode.as_str()) {
-        (_, "off") => "elbow correction off".to_string(),
+        (_, "off" | "shoulder") => "elbow correction off".to_string(),
         (None, _) => "elbow correction starts at calibration".to_string(),
         (Some(e), _) => {
             let mut t = format!(
@@ -66,19 +67,43 @@ pub fn heading_line(h: &HeadingView) -> Option<(String, Level)> {
             t
         }
     };
-    let shoulder = h.shoulder.map(|s| {
+    let shoulder = h.shoulder.as_ref().map(|s| {
         if s.reset_due {
             level = Level::Warn;
         }
-        format!(
-            " · shoulder may have drifted ≤ {:.0}° (elevation unaffected)",
-            s.bound_deg
-        )
+        match &s.filter {
+            Some(f) => {
+                if !f.tracking {
+                    level = Level::Warn;
+                }
+                shoulder_filter_text(f)
+            }
+            None => format!(
+                " · shoulder may have drifted ≤ {:.0}° (elevation unaffected)",
+                s.bound_deg
+            ),
+        }
     });
     Some((
         format!(" heading: {elbow}{} ", shoulder.unwrap_or_default()),
         level,
     ))
+}
+
+/// The shoulder filter's part of the heading line:
+/// ` · shoulder δ +1.2° ±0.8° tracking (rigid 40 centre 12 range 3, last rigid)`.
+fn shoulder_filter_text(f: &crate::app::ShoulderFilterView) -> String {
+    let advice = match f.state {
+        "cannot see" => ": press h",
+        "needs motion" => " (lean or turn the trunk, arm still)",
+        _ => "",
+    };
+    let [rigid, centre, range] = f.updates;
+    let last = f.last.map(|l| format!(", last {l}")).unwrap_or_default();
+    format!(
+        " · shoulder δ {:+.1}° ±{:.1}° {}{advice} (rigid {rigid} centre {centre} range {range}{last})",
+        f.offset_deg, f.sigma_deg, f.state
+    )
 }
 
 /// Every arm's heading line: the arm's alone, or with both arms each after its side

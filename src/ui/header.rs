@@ -196,7 +196,7 @@ fn fields(app: &App, theme: &Theme) -> Vec<Field> {
     let due = app
         .arms
         .iter()
-        .filter_map(|a| Some((a.side, a.heading.shoulder.filter(|s| s.reset_due)?)))
+        .filter_map(|a| Some((a.side, a.heading.shoulder.as_ref().filter(|s| s.reset_due)?)))
         .max_by(|a, b| a.1.bound_deg.total_cmp(&b.1.bound_deg));
     if let Some((side, s)) = due {
         // Plane and rotation carry the torso/upper-arm heading error; elevation does not (the

@@ -21,6 +21,7 @@ mod kinematics_truth;
 mod kinematics_validation;
 mod pipeline_heading;
 mod pipeline_magcal;
+mod pipeline_shoulder;
 mod pipeline_truth;
 mod setup_assign;
 mod setup_checks;

@@ -122,7 +122,7 @@ fn ten_minutes_of_drift_read_as_well_as_no_drift() {
         (elbow.drift_rate_deg_per_min - rate).abs() < 3.0,
         "{elbow:?}"
     );
-    let shoulder = status.shoulder.expect("shoulder status");
+    let shoulder = status.shoulder_drift.expect("shoulder status");
     assert!(
         shoulder.reset_due && shoulder.expected_deg > 20.0,
         "{shoulder:?}"
@@ -189,7 +189,7 @@ fn a_heading_reset_and_its_undo_rebase_the_correction() {
     let shoulder = h
         .pipeline()
         .heading_correction_status(armcap::kinematics::Side::Right)
-        .shoulder
+        .shoulder_drift
         .expect("s");
     assert!(
         shoulder.since_reset_s < 2.0,
@@ -311,7 +311,14 @@ fn a_drift_free_subject_is_never_asked_for_a_heading_reset() {
             "asked for h at {:.0} s: {shoulder:?}",
             h.now_s - start
         );
-        assert!(!h.app.arm().heading.shoulder.is_some_and(|v| v.reset_due));
+        assert!(
+            !h.app
+                .arm()
+                .heading
+                .shoulder
+                .as_ref()
+                .is_some_and(|v| v.reset_due)
+        );
     }
     println!("drift-free subject: largest shoulder bound in 10 min {worst:.2}°");
     assert!(worst < 5.0, "bound {worst:.2}°");

@@ -8,7 +8,7 @@ use super::{
     CalibrationState, CalibrationStatus, ElbowStatus, FaultStatus, FilterPhase, FilterStatus,
     GuidedStatus, HeadingStatus, IdentifyStatus, IsbStatus, Keyed, LinkPhase, LinkStatus,
     MagFieldStatus, MagStatus, PositionsStatus, RecordingStatus, SensorStatus, SetupStatus,
-    ShoulderStatus, Status,
+    ShoulderState, ShoulderStatus, Status,
 };
 use crate::acquisition::LinkState;
 use crate::calibration::Phase;
@@ -44,7 +44,7 @@ impl Engine {
             filter: Keyed(filter_statuses(self, now_s)),
             heading_correction: match both {
                 true => HeadingStatus {
-                    mode: self.config().calibration.heading_correction_mode(),
+                    mode: self.config().heading_correction_mode(),
                     elbow: None,
                     shoulder: None,
                 },
@@ -329,11 +329,10 @@ fn heading_status(engine: &Engine, side: Side) -> HeadingStatus {
                 .map(|a| a.quality.heading_unobservable)
         })
         .unwrap_or(false);
-    let on = st.mode == crate::heading::HeadingCorrection::Elbow;
     HeadingStatus {
         mode: st.mode,
         elbow: st.elbow.map(|e| ElbowStatus {
-            applied: on && e.active,
+            applied: st.mode.elbow() && e.active,
             offset_deg: e.offset_deg,
             sigma_deg: e.sigma_deg,
             drift_deg_per_min: e.drift_rate_deg_per_min,
@@ -341,14 +340,56 @@ fn heading_status(engine: &Engine, side: Side) -> HeadingStatus {
             last_update_age_s: e.last_update_age_s,
             active: e.active,
         }),
-        shoulder: st.shoulder.map(|s| ShoulderStatus {
-            expected_deg: s.expected_deg,
-            since_reset_s: s.since_reset_s,
-            reset_due: s.reset_due && !unobservable,
-            elevation_affected: false,
-            bound_deg: s.bound_deg,
-        }),
+        shoulder: shoulder_status(&st, unobservable),
     }
+}
+
+/// The shoulder's heading: the filter's figures when its correction is on (the `h` advice
+/// only when it cannot see the heading), else the drift bound's.
+fn shoulder_status(
+    st: &crate::pipeline::HeadingCorrectionStatus,
+    unobservable: bool,
+) -> Option<ShoulderStatus> {
+    let since_reset_s = st.shoulder_drift.map_or(0.0, |d| d.since_reset_s);
+    if let Some(f) = st.shoulder {
+        let state = if f.cannot_see {
+            ShoulderState::CannotSee
+        } else if f.needs_motion {
+            ShoulderState::NeedsMotion
+        } else {
+            ShoulderState::Tracking
+        };
+        return Some(ShoulderStatus {
+            expected_deg: f.sigma_deg,
+            since_reset_s,
+            reset_due: f.cannot_see && !unobservable,
+            elevation_affected: false,
+            bound_deg: 2.0 * f.sigma_deg,
+            applied: f.active,
+            state: Some(state),
+            offset_deg: Some(f.offset_deg),
+            sigma_deg: Some(f.sigma_deg),
+            drift_deg_per_min: Some(f.drift_rate_deg_per_min),
+            updates: Some(f.updates),
+            last_measurement: f.last_measurement,
+            last_update_age_s: f.last_update_age_s,
+        });
+    }
+    st.shoulder_drift.map(|s| ShoulderStatus {
+        expected_deg: s.expected_deg,
+        since_reset_s: s.since_reset_s,
+        reset_due: s.reset_due && !unobservable,
+        elevation_affected: false,
+        bound_deg: s.bound_deg,
+        applied: false,
+        state: None,
+        offset_deg: None,
+        sigma_deg: None,
+        drift_deg_per_min: None,
+        updates: None,
+        last_measurement: None,
+        last_update_age_s: None,
+    })
 }
 
 fn setup_status(engine: &Engine, now_s: f64) -> SetupStatus {
