@@ -198,6 +198,8 @@ pub struct AnglesView {
     pub readings: [AngleReading; 5],
     /// ISB Y-X'-Y'' shoulder angles (plane, elevation, rotation) and their validity.
     pub isb_deg: Option<([f64; 3], bool)>,
+    /// Upper arm's and forearm's inclination from the vertical (drift-free), degrees.
+    pub inclination_deg: Option<[f64; 2]>,
 }
 
 impl AnglesView {

@@ -262,6 +262,10 @@ impl ArmView {
         view.isb_deg = a
             .isb
             .map(|isb| ([isb.plane, isb.elevation, isb.rotation], isb.valid));
+        view.inclination_deg = a
+            .humeral_inclination
+            .zip(a.forearm_inclination)
+            .map(Into::into);
         self.elbow_history.push(t, a.elbow_flexion);
         self.elevation_history.push(t, a.shoulder_elevation);
     }

@@ -347,6 +347,12 @@ pub struct AnglesStatus {
     /// Joint positions, m, body frame; measured only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub positions: Option<PositionsStatus>,
+    /// Upper arm's long axis to the vertical, ° (no heading needed: drift-free); measured only.
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "round2_opt")]
+    pub humeral_inclination: Option<f64>,
+    /// Forearm's long axis to the vertical, ° (drift-free); measured only.
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "round2_opt")]
+    pub forearm_inclination: Option<f64>,
 }
 
 impl AnglesStatus {
@@ -374,6 +380,8 @@ impl AnglesStatus {
             plane_valid: None,
             isb: None,
             positions: None,
+            humeral_inclination: None,
+            forearm_inclination: None,
         }
     }
 }

@@ -1,12 +1,13 @@
-//! armcap's LSL stream: one `MoCap` stream of 29 `float32` channels, and its `[lsl]` settings.
+//! armcap's LSL stream: one `MoCap` stream of 31 `float32` channels, and its `[lsl]` settings.
 //!
 //! Owns the channel layout (what inlets and XDF files see): the five joint angles (degrees,
 //! the CSV's columns) first, then the joint positions (metres, body frame: X anterior, Y up, Z
 //! to the subject's right; neck, shoulder, elbow, wrist × x, y, z), then the calibrated segment
-//! orientations (torso, upper arm, forearm × w, x, y, z). Every channel is NaN until a
-//! calibration exists. With both arms tracked the stream has the 29 channels once per arm,
-//! right first, each label prefixed with its side (`right_elbow_flexion`, `left_wrist_x`,
-//! 58 channels). Must not touch sockets (that is [`super::LslOutlet`]).
+//! orientations (torso, upper arm, forearm × w, x, y, z), then the drift-free inclinations of
+//! the upper arm and the forearm (degrees from the vertical; added last, so the first 29 stay
+//! where they were). Every channel is NaN until a calibration exists. With both arms tracked
+//! the stream has the 31 channels once per arm, right first, each label prefixed with its side
+//! (`right_elbow_flexion`, `left_wrist_x`, 62 channels). Must not touch sockets (that is [`super::LslOutlet`]).
 
 use super::{ChannelInfo, Scope, StreamInfo};
 use crate::kinematics::{ArmState, JointAngles, Side, quat_to_wxyz};
@@ -19,8 +20,14 @@ pub const DEFAULT_NAME: &str = "armcap";
 pub const JOINTS: [&str; 4] = ["neck", "shoulder", "elbow", "wrist"];
 /// Segments whose orientations are streamed, in order.
 pub const SEGMENTS: [&str; 3] = ["torso", "upper_arm", "forearm"];
-/// Channels per sample: 5 angles, 4 × 3 positions, 3 × 4 quaternion components.
-pub const CHANNEL_COUNT: usize = 5 + 12 + 12;
+/// Channels per sample: 5 angles, 4 × 3 positions, 3 × 4 quaternion components, 2
+/// inclinations.
+pub const CHANNEL_COUNT: usize = 5 + 12 + 12 + 2;
+/// The inclination channels (label, segment), last in an arm's block.
+const INCLINATIONS: [(&str, &str); 2] = [
+    ("humeral_inclination", "upper_arm"),
+    ("forearm_inclination", "forearm"),
+];
 
 /// The joint each angle column belongs to (XDF `marker`).
 const ANGLE_JOINTS: [&str; 5] = ["shoulder", "shoulder", "shoulder", "elbow", "forearm"];
@@ -34,7 +41,7 @@ fn channel(label: String, marker: &str, type_: &str, unit: &str) -> ChannelInfo 
     }
 }
 
-/// The channel descriptions of a body with arms `sides`, in sample order: one arm's 29, or
+/// The channel descriptions of a body with arms `sides`, in sample order: one arm's 31, or
 /// each arm's with its side before every label.
 pub fn channels(sides: &[Side]) -> Vec<ChannelInfo> {
     if sides.len() < 2 {
@@ -51,7 +58,7 @@ pub fn channels(sides: &[Side]) -> Vec<ChannelInfo> {
         .collect()
 }
 
-/// One arm's 29 channel descriptions, in sample order.
+/// One arm's 31 channel descriptions, in sample order.
 fn arm_channels() -> Vec<ChannelInfo> {
     let mut out: Vec<ChannelInfo> = JointAngles::NAMES
         .iter()
@@ -82,6 +89,9 @@ fn arm_channels() -> Vec<ChannelInfo> {
                 "normalized",
             ));
         }
+    }
+    for (label, segment) in INCLINATIONS {
+        out.push(channel(label.into(), segment, "Inclination", "degrees"));
     }
     out
 }
@@ -131,7 +141,11 @@ pub fn sample(output: Option<&ArmState>) -> [f32; CHANNEL_COUNT] {
         .values()
         .into_iter()
         .chain(positions.into_iter().flatten())
-        .chain(quats.into_iter().flatten());
+        .chain(quats.into_iter().flatten())
+        .chain([
+            o.angles.humeral_inclination_deg,
+            o.angles.forearm_inclination_deg,
+        ]);
     for (slot, x) in v.iter_mut().zip(values) {
         *slot = x as f32;
     }

@@ -1,5 +1,6 @@
 //! The joint-angle CSV that `armcap process` and `armcap export --format csv` write: one
-//! header whatever the input, the stable contract columns first, extra columns after. With both
+//! header whatever the input, the stable contract columns first, extra columns after (new
+//! columns are added at the end: the drift-free inclinations last). With both
 //! arms tracked every column after `t` appears once per arm, prefixed `right_` and `left_`
 //! (right first): `t,right_shoulder_plane,…,right_isb_valid,left_shoulder_plane,…`.
 //!
@@ -14,7 +15,7 @@ use crate::kinematics::{ArmState, JointAngles, JointPositions, Side};
 pub const OUTPUT_HEADER: &str = "t,shoulder_plane,shoulder_elevation,shoulder_rotation,\
 elbow_flexion,forearm_rotation,neck_x,neck_y,neck_z,shoulder_x,shoulder_y,shoulder_z,elbow_x,\
 elbow_y,elbow_z,wrist_x,wrist_y,wrist_z,plane_valid,isb_plane_of_elevation,isb_elevation,\
-isb_axial_rotation,isb_valid";
+isb_axial_rotation,isb_valid,humeral_inclination,forearm_inclination";
 
 /// The header of a body with arms `sides` (one arm: [`OUTPUT_HEADER`]).
 pub fn header(sides: &[Side]) -> String {
@@ -105,5 +106,9 @@ fn write_cells(out: &mut impl Write, a: &JointAngles, p: &JointPositions) -> io:
     for v in isb {
         write_fixed(out, v, ad, sa)?;
     }
-    write!(out, ",{}", u8::from(a.isb.valid))
+    write!(out, ",{}", u8::from(a.isb.valid))?;
+    for v in [a.humeral_inclination_deg, a.forearm_inclination_deg] {
+        write_fixed(out, v, ad, sa)?;
+    }
+    Ok(())
 }

@@ -7,6 +7,8 @@
 //! Addresses (all floats are f32, angles in degrees, positions in metres, body frame):
 //! - `/armcap/angles` `ffffff`: t (s), shoulder_plane, shoulder_elevation, shoulder_rotation,
 //!   elbow_flexion, forearm_rotation.
+//! - `/armcap/inclination` `fff`: t (s), humeral_inclination, forearm_inclination (the long
+//!   axes' angles to the vertical, which no heading drift moves).
 //! - `/armcap/joint/<neck|shoulder|elbow|wrist>` `fff`: x, y, z position.
 //! - `/armcap/segment/<torso|upper_arm|forearm>` `ffff`: calibrated orientation w, x, y, z.
 //! - `/armcap/sensor/<segment>/health` `ffii`: rate_hz, age_ms, lost samples, invalid samples.
@@ -75,6 +77,8 @@ pub struct OscFrame {
     pub side: Option<Side>,
     /// shoulder_plane, shoulder_elevation, shoulder_rotation, elbow_flexion, forearm_rotation, °.
     pub angles_deg: [f64; 5],
+    /// humeral_inclination, forearm_inclination, °.
+    pub inclination_deg: [f64; 2],
     /// neck, shoulder, elbow, wrist positions, metres.
     pub joints_m: [[f64; 3]; 4],
     /// torso, upper_arm, forearm calibrated orientations, scalar-first.
@@ -94,6 +98,10 @@ impl OscFrame {
             t_s,
             side: None,
             angles_deg: angles.values(),
+            inclination_deg: [
+                angles.humeral_inclination_deg,
+                angles.forearm_inclination_deg,
+            ],
             joints_m: [p.neck, p.shoulder, p.elbow, p.wrist].map(|v| v.to_array()),
             segments_wxyz: segments.as_array().map(quat_to_wxyz),
         }
@@ -125,7 +133,7 @@ fn count(n: u64) -> OscArg {
 
 /// The messages of one frame, in a fixed order.
 pub fn frame_messages(f: &OscFrame) -> Vec<(String, Vec<OscArg>)> {
-    let mut msgs = Vec::with_capacity(1 + JOINTS.len() + Segment::ALL.len());
+    let mut msgs = Vec::with_capacity(2 + JOINTS.len() + Segment::ALL.len());
     let root = match f.side {
         Some(side) => format!("/armcap/{side}"),
         None => "/armcap".to_string(),
@@ -133,6 +141,11 @@ pub fn frame_messages(f: &OscFrame) -> Vec<(String, Vec<OscArg>)> {
     let mut angles = vec![f.t_s];
     angles.extend_from_slice(&f.angles_deg);
     msgs.push((format!("{root}/angles"), floats(&angles)));
+    let [humeral, forearm] = f.inclination_deg;
+    msgs.push((
+        format!("{root}/inclination"),
+        floats(&[f.t_s, humeral, forearm]),
+    ));
     for (name, p) in JOINTS.iter().zip(&f.joints_m) {
         msgs.push((format!("{root}/joint/{name}"), floats(p)));
     }

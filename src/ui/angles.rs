@@ -2,7 +2,9 @@
 //! history chart of elbow flexion and shoulder elevation.
 //!
 //! An angle that is undefined right now (the plane of elevation while the arm hangs or points
-//! straight up) is dimmed with a `?`, explained on the pane's bottom border. Without angles the
+//! straight up) is dimmed with a `?`, explained on the pane's bottom border; its right end
+//! shows the drift-free inclinations of upper arm and forearm (from the vertical) when there
+//! is room. Without angles the
 //! pane says why: segments the config does not map, or no calibration yet. While a mapped
 //! sensor is silent, the title says which one (its segment's last orientation is held).
 //! Too short for borders (40×12), the table keeps a title line and drops range of motion.
@@ -145,10 +147,41 @@ fn block(app: &App, area: Rect, compact: bool, theme: &Theme) -> Block<'static> 
         .iter()
         .find(|l| l.chars().count() + 2 <= usize::from(area.width))
         .filter(|_| undefined);
-    match legend.map(|l| Span::styled(*l, theme.dim())) {
+    let used = legend.map_or(0, |l| l.chars().count());
+    let block = match legend.map(|l| Span::styled(*l, theme.dim())) {
         Some(l) if compact => block.title(Line::from(l).right_aligned()),
         Some(l) => block.title_bottom(l),
         None => block,
+    };
+    match inclination_text(app) {
+        Some(t) if !compact && used + t.chars().count() + 4 <= usize::from(area.width) => {
+            block.title_bottom(Line::from(Span::styled(t, theme.dim())).right_aligned())
+        }
+        _ => block,
+    }
+}
+
+/// The drift-free inclinations (long axes from the vertical) of every calibrated arm:
+/// ` incl upper arm 32° forearm 85° `, with both arms ` incl R 32°/85° L 30°/80° `.
+fn inclination_text(app: &App) -> Option<String> {
+    let arms: Vec<(char, [f64; 2])> = app
+        .arms
+        .iter()
+        .filter_map(|a| {
+            let side = a.side.name().chars().next()?.to_ascii_uppercase();
+            Some((side, a.angles.as_ref()?.inclination_deg?))
+        })
+        .collect();
+    match arms.as_slice() {
+        [] => None,
+        [(_, [u, f])] if !app.both_arms() => {
+            Some(format!(" incl upper arm {u:.0}° forearm {f:.0}° "))
+        }
+        arms => Some(
+            arms.iter().fold(" incl".to_string(), |t, (side, [u, f])| {
+                format!("{t} {side} {u:.0}°/{f:.0}°")
+            }) + " ",
+        ),
     }
 }
 

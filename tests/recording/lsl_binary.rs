@@ -137,7 +137,7 @@ fn the_monitor_serves_every_frame_to_a_reference_lsl_inlet() {
     assert!(v["error"].is_null(), "{v}");
     assert_eq!(v["type"], "MoCap");
     assert_eq!(v["nominal_srate"], 100.0);
-    assert_eq!(v["channel_count"], 29);
+    assert_eq!(v["channel_count"], 31);
     let labels: Vec<&str> = v["channels"]
         .as_array()
         .expect("channels")

@@ -263,6 +263,8 @@ fn measured_angles(t: f64, o: &ArmState) -> AnglesStatus {
             elbow: v(o.positions.elbow),
             wrist: v(o.positions.wrist),
         }),
+        humeral_inclination: Some(a.humeral_inclination_deg),
+        forearm_inclination: Some(a.forearm_inclination_deg),
         ..AnglesStatus::from_values(t, a.values())
     }
 }
