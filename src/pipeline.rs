@@ -162,19 +162,18 @@ impl Pipeline {
             slot.orientation = Some(q);
             slot.orientation_t_s = Some(ts.host_time_s);
         }
-        self.feed_heading(segment, ts);
+        self.feed_heading(segment, ts, q);
         q.map(|q| (segment, q))
     }
 
     /// Give a sample to its arm's heading correction (after its orientation was stored); a
     /// torso sample to every arm's.
-    fn feed_heading(&mut self, segment: BodySegment, ts: &TimedSample) {
+    fn feed_heading(&mut self, segment: BodySegment, ts: &TimedSample, q: Option<DQuat>) {
         let (t, s) = (ts.host_time_s, &ts.sample);
+        let channels = (s.gyro_radps, s.accel_mps2);
         if segment.is_torso() {
             for chain in &mut self.arms {
-                chain
-                    .heading
-                    .note_sample(Segment::Torso, t, s.gyro_radps, s.accel_mps2);
+                chain.heading.note_sample(Segment::Torso, t, q, channels);
             }
             return;
         }
@@ -182,16 +181,15 @@ impl Pipeline {
         let Some(side) = segment.side.or(arms.single()) else {
             return;
         };
-        let arm = self.raw_orientations(side);
+        let arm = [Segment::UpperArm, Segment::Forearm]
+            .map(|s| self.raw_orientation(BodySegment::of(s, side, arms)));
         let cal = self.calibration.as_ref().and_then(|c| c.arm(side));
         let Some(chain) = self.arms.iter_mut().find(|a| a.model.side == side) else {
             return;
         };
-        chain
-            .heading
-            .note_sample(segment.segment, t, s.gyro_radps, s.accel_mps2);
-        if let (Some(cal), Some(raw)) = (cal, arm) {
-            chain.heading.update(t, cal, &chain.model, raw);
+        chain.heading.note_sample(segment.segment, t, q, channels);
+        if let (Some(cal), [Some(ua), Some(fa)]) = (cal, arm) {
+            chain.heading.update(t, cal, &chain.model, [ua, fa]);
         }
     }
 

@@ -61,6 +61,10 @@ pub struct HeadingState {
     /// Torso, upper arm, forearm ([`Segment::ALL`] order).
     #[serde(default)]
     raw: [RawReading; 3],
+    /// The torso sensor's latest orientation (raw): kept here so a replay seeded with this
+    /// state has it before the torso's first sample in the recording.
+    #[serde(default)]
+    torso: Option<DQuat>,
     /// Each arm sensor has a sample the filter has not seen: a pair is fed only when both do,
     /// so its two orientations are from the same acquisition cycle.
     fresh: [bool; 2],
@@ -76,6 +80,7 @@ impl HeadingState {
             drift: ShoulderDrift::new(ShoulderDriftSettings::DEFAULT),
             basis: None,
             raw: [None; 3],
+            torso: None,
             fresh: [false; 2],
         }
     }
@@ -142,38 +147,47 @@ impl HeadingState {
         })
     }
 
-    /// Note a sample of the sensor on `segment` at `t_s` and its raw channels, if any (rad/s
-    /// and m/s², sensor frame).
+    /// Note a sample of the sensor on `segment` at `t_s`: its orientation (raw, when usable)
+    /// and its raw channels, if any (rad/s and m/s², sensor frame).
     pub fn note_sample(
         &mut self,
         segment: Segment,
         t_s: f64,
-        gyro: Option<[f64; 3]>,
-        accel: Option<[f64; 3]>,
+        orientation: Option<DQuat>,
+        channels: (Option<[f64; 3]>, Option<[f64; 3]>),
     ) {
+        let (gyro, accel) = channels;
         self.raw[segment.index()] = gyro.map(|g| (t_s, g, accel));
         match segment {
             Segment::UpperArm => self.fresh[0] = true,
             Segment::Forearm => self.fresh[1] = true,
-            Segment::Torso => {}
+            Segment::Torso => {
+                if orientation.is_some() {
+                    self.torso = orientation;
+                }
+            }
         }
     }
 
-    /// Feed the filters at `t_s` with the raw torso, upper-arm and forearm orientations, once
-    /// both arm sensors have a new sample (whatever the mode, once calibrated). With the
-    /// shoulder's correction on, the elbow is told the humerus's axial rotation read with it.
+    /// Feed the filters at `t_s` with the raw upper-arm and forearm orientations (and the
+    /// torso's latest noted one), once both arm sensors have a new sample (whatever the mode,
+    /// once calibrated). With the shoulder's correction on, the elbow is told the humerus's
+    /// axial rotation read with it.
     pub fn update(
         &mut self,
         t_s: f64,
         calibration: &ArmCalibration,
         model: &BodyModel,
-        raw: [DQuat; 3],
+        arm: [DQuat; 2],
     ) {
+        let Some(torso) = self.torso else {
+            return;
+        };
         if self.basis.is_none() || self.fresh != [true; 2] {
             return;
         }
         self.fresh = [false; 2];
-        let g = calibration.apply(&raw);
+        let g = calibration.apply(&[torso, arm[0], arm[1]]);
         let m = calibration.mounting;
         let recent = |r: RawReading| r.filter(|(t, ..)| (t - t_s).abs() <= MAX_GYRO_PAIR_AGE_S);
         let [torso, ua, fa] = self.raw.map(recent);

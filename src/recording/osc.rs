@@ -7,10 +7,10 @@
 //! Addresses (all floats are f32, angles in degrees, positions in metres, body frame):
 //! - `/armcap/angles` `ffffff`: t (s), shoulder_plane, shoulder_elevation, shoulder_rotation,
 //!   elbow_flexion, forearm_rotation.
-//! - `/armcap/inclination` `fff`: t (s), humeral_inclination, forearm_inclination (the long
-//!   axes' angles to the vertical, which no heading drift moves).
 //! - `/armcap/joint/<neck|shoulder|elbow|wrist>` `fff`: x, y, z position.
 //! - `/armcap/segment/<torso|upper_arm|forearm>` `ffff`: calibrated orientation w, x, y, z.
+//! - `/armcap/inclination` `fff`: t (s), humeral_inclination, forearm_inclination (the long
+//!   axes' angles to the vertical, which no heading drift moves), after the segments.
 //! - `/armcap/sensor/<segment>/health` `ffii`: rate_hz, age_ms, lost samples, invalid samples.
 //!
 //! With both arms tracked, each arm's frame goes under its side: `/armcap/right/angles`,
@@ -141,17 +141,18 @@ pub fn frame_messages(f: &OscFrame) -> Vec<(String, Vec<OscArg>)> {
     let mut angles = vec![f.t_s];
     angles.extend_from_slice(&f.angles_deg);
     msgs.push((format!("{root}/angles"), floats(&angles)));
-    let [humeral, forearm] = f.inclination_deg;
-    msgs.push((
-        format!("{root}/inclination"),
-        floats(&[f.t_s, humeral, forearm]),
-    ));
     for (name, p) in JOINTS.iter().zip(&f.joints_m) {
         msgs.push((format!("{root}/joint/{name}"), floats(p)));
     }
     for (name, q) in Segment::ALL.iter().map(|s| s.name()).zip(&f.segments_wxyz) {
         msgs.push((format!("{root}/segment/{name}"), floats(q)));
     }
+    // Added after the older addresses, which keep their order.
+    let [humeral, forearm] = f.inclination_deg;
+    msgs.push((
+        format!("{root}/inclination"),
+        floats(&[f.t_s, humeral, forearm]),
+    ));
     msgs
 }
 

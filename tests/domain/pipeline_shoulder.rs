@@ -175,3 +175,26 @@ fn a_blind_shoulder_filter_asks_for_h_and_the_reset_gives_correct_angles() {
     }
     assert!(worst < CAUSAL_BOUND_DEG, "after h: worst {worst:.2}°");
 }
+
+/// The arm's whole heading state, shoulder filter included, seeds a replay: a chain that
+/// continues from its own state read back from JSON reads what the chain that kept it does.
+#[test]
+fn the_heading_state_seeds_a_replay_with_the_shoulder_filter() {
+    let cfg = drifting(HeadingCorrection::Both, 1.0);
+    let (mut kept, mut seeded) = (calibrated(&cfg), calibrated(&cfg));
+    kept.run_until(kept.now_s + 20.0);
+    seeded.run_until(seeded.now_s + 20.0);
+    let seed = seeded.pipeline().heading_seed().expect("seed");
+    let text = seed.to_string();
+    assert!(text.contains("shoulder_filter"), "{text:.200}");
+    let back: serde_json::Value = serde_json::from_str(&text).expect("json");
+    assert!(
+        seeded.pipeline_mut().apply_heading_seed(&back),
+        "the seed must parse back"
+    );
+    kept.run_until(kept.now_s + 30.0);
+    seeded.run_until(seeded.now_s + 30.0);
+    let status = |h: &Harness| h.pipeline().heading_correction_status(Side::Right);
+    assert_eq!(status(&seeded).shoulder, status(&kept).shoulder);
+    assert_eq!(status(&seeded).elbow, status(&kept).elbow);
+}

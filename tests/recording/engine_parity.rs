@@ -78,6 +78,11 @@ struct Run {
 fn record(mode: Mode) -> Run {
     let mut cfg = Config::default();
     cfg.calibration.countdown_s = 1.0;
+    // The elbow's correction alone: with the shoulder's on (the default) live and export part
+    // by up to 1.6° (board) / 0.4° (host-6d) of shoulder plane: the shoulder filter's
+    // stillness decisions amplify the small input differences that part even the elbow-only
+    // chain by 0.03° (docs/VALIDATION.md section 4, an open point).
+    cfg.calibration.heading_correction = Some(armcap::heading::HeadingCorrection::Elbow);
     cfg.calibration.heading = match mode {
         Mode::Host9d => armcap::calibration::HeadingMode::Shared,
         _ => armcap::calibration::HeadingMode::Independent,

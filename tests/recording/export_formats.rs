@@ -212,7 +212,7 @@ fn csv_rows(s: &Session) -> Vec<Vec<f64>> {
     let (_, cols, rows) = parse_table(&export(s, Format::Csv), ',');
     assert_eq!(
         cols.len(),
-        23,
+        25,
         "the process CSV: contract columns, then the extras"
     );
     assert_eq!(

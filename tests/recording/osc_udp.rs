@@ -73,6 +73,7 @@ fn frames_and_health_arrive_as_documented() {
         t_s: 12.5,
         side: None,
         angles_deg: [10.0, 90.0, -5.5, 45.25, 3.0],
+        inclination_deg: [80.0, 120.5],
         joints_m: [
             [0.0, 0.2, 0.0],
             [0.0, 0.2, 0.18],
@@ -94,8 +95,8 @@ fn frames_and_health_arrive_as_documented() {
         invalid: 1,
     });
     tx.send("/armcap/marker", &[OscArg::Str("start".into())]);
-    let got = receive(&sock, 10);
-    assert_eq!(tx.sent, 10);
+    let got = receive(&sock, 11);
+    assert_eq!(tx.sent, 11);
     let f = |v: &[f64]| v.iter().map(|&x| Arg::F(x as f32)).collect::<Vec<_>>();
     assert_eq!(
         got[0],
@@ -113,13 +114,17 @@ fn frames_and_health_arrive_as_documented() {
     assert_eq!(got[7].0, "/armcap/segment/forearm");
     assert_eq!(
         got[8],
+        ("/armcap/inclination".into(), f(&[12.5, 80.0, 120.5]))
+    );
+    assert_eq!(
+        got[9],
         (
             "/armcap/sensor/forearm/health".into(),
             vec![Arg::F(99.5), Arg::F(12.0), Arg::I(3), Arg::I(1)]
         )
     );
     assert_eq!(
-        got[9],
+        got[10],
         ("/armcap/marker".into(), vec![Arg::S("start".into())])
     );
 }
@@ -144,5 +149,5 @@ fn sending_with_nobody_listening_never_blocks() {
     let sent = done
         .recv_timeout(SEND_DEADLINE)
         .expect("the sends finished: nothing blocked");
-    assert_eq!(sent, SENDS * 8);
+    assert_eq!(sent, SENDS * 9);
 }
