@@ -1,7 +1,7 @@
 //! Benchmarks of the heading corrections: the live elbow and shoulder filters per input sample
 //! (quaternions only, and with the raw channels), one full filter step, both filters together
 //! per sample, the offline smoothers' throughput, and the live chain per sample and per UI
-//! frame with the elbow correction on and off.
+//! frame with both corrections, the elbow's alone, and none.
 //!
 //! Run: `cargo bench --bench heading`. The filter averages its input over 50 ms and steps once
 //! per interval, so "per sample" at 100 Hz is one fifth of a step plus the averaging.
@@ -199,7 +199,8 @@ fn offline(c: &mut Criterion) {
 
 fn chain(c: &mut Criterion) {
     for (name, mode) in [
-        ("on", HeadingCorrection::Elbow),
+        ("both", HeadingCorrection::Both),
+        ("elbow", HeadingCorrection::Elbow),
         ("off", HeadingCorrection::Off),
     ] {
         let mut cfg = live::config(3, RATE_HZ, Mode::Board);

@@ -40,13 +40,12 @@ pub struct JointAngles {
     pub plane_valid: bool,
     /// The ISB Y-X'-Y'' shoulder angles.
     pub isb: IsbShoulder,
-    /// Angle of the upper arm's long axis (shoulder → elbow) to the downward vertical of the
-    /// world: 0 hanging, 90 horizontal, 180 overhead. Needs no heading (and no torso): no
-    /// heading drift moves it.
+    /// [`super::humeral_inclination_deg`]: the upper arm's long axis to the downward vertical,
+    /// 0 hanging, 90 horizontal, 180 overhead; no heading drift moves it.
     #[serde(default)]
     pub humeral_inclination_deg: f64,
-    /// Angle of the forearm's long axis (elbow → wrist) to the downward vertical of the world,
-    /// as [`JointAngles::humeral_inclination_deg`]: drift-free.
+    /// [`super::forearm_inclination_deg`]: the forearm's long axis to the downward vertical;
+    /// drift-free.
     #[serde(default)]
     pub forearm_inclination_deg: f64,
 }
@@ -109,16 +108,9 @@ pub fn joint_angles(model: &BodyModel, g: &SegmentOrientations) -> JointAngles {
         forearm_rotation_deg: twist_angle_z(elbow_rel).to_degrees(),
         plane_valid: away_from_poles(elevation),
         isb: isb_shoulder(shoulder_rel),
-        humeral_inclination_deg: inclination_deg(model, g.upper_arm),
-        forearm_inclination_deg: inclination_deg(model, g.forearm),
+        humeral_inclination_deg: super::humeral_inclination_deg(model, g),
+        forearm_inclination_deg: super::forearm_inclination_deg(model, g),
     }
-}
-
-/// Angle of a segment's long axis (distal: `+Z` on the right arm, `−Z` on the left) to the
-/// world's downward vertical, degrees, [0, 180].
-fn inclination_deg(model: &BodyModel, segment: DQuat) -> f64 {
-    let d = segment * (model.side.z_sign() * DVec3::Z);
-    d.x.hypot(d.z).atan2(-d.y).to_degrees()
 }
 
 /// True when an elevation (degrees, 0..180) is clear of the plane singularities.
@@ -207,38 +199,20 @@ mod tests {
     }
 
     #[test]
-    fn inclinations_read_the_long_axes_against_the_vertical_whatever_the_heading() {
-        let down = DQuat::from_rotation_x(FRAC_PI_2);
-        let bent = DQuat::from_rotation_y(60_f64.to_radians());
-        for side in [Side::Right, Side::Left] {
-            let model = BodyModel {
-                side,
-                ..BodyModel::default()
-            };
-            let mirror_z = |q: DQuat| match side {
-                Side::Right => q,
-                Side::Left => mirror(q),
-            };
-            for heading in [0.0_f64, 70.0, -150.0] {
-                let turn = DQuat::from_rotation_y(heading.to_radians());
-                // Arm hanging, forearm horizontal (bent 90° forward from hanging).
-                let g = SegmentOrientations {
-                    torso: DQuat::IDENTITY,
-                    upper_arm: turn * mirror_z(down),
-                    forearm: turn * mirror_z(down * DQuat::from_rotation_y(FRAC_PI_2)),
-                };
-                let a = joint_angles(&model, &g);
-                assert!(a.humeral_inclination_deg.abs() < 1e-9, "{side:?} {a:?}");
-                assert!(
-                    (a.forearm_inclination_deg - 90.0).abs() < 1e-9,
-                    "{side:?} {a:?}"
-                );
-                // T-pose: both horizontal; elevation and inclination agree with the torso upright.
-                let t = joint_angles(&model, &arm(turn, turn * mirror_z(bent)));
-                assert!((t.humeral_inclination_deg - 90.0).abs() < 1e-9, "{t:?}");
-                assert!((t.humeral_inclination_deg - t.shoulder_elevation_deg).abs() < 1e-9);
-            }
-        }
+    fn joint_angles_carry_the_inclinations() {
+        let model = right();
+        let g = arm(DQuat::IDENTITY, DQuat::from_rotation_x(FRAC_PI_2));
+        let a = joint_angles(&model, &g);
+        assert_eq!(
+            a.humeral_inclination_deg,
+            super::super::humeral_inclination_deg(&model, &g)
+        );
+        assert_eq!(
+            a.forearm_inclination_deg,
+            super::super::forearm_inclination_deg(&model, &g)
+        );
+        assert!((a.humeral_inclination_deg - 90.0).abs() < 1e-9);
+        assert!(a.forearm_inclination_deg.abs() < 1e-9);
     }
 
     #[test]
