@@ -43,8 +43,10 @@ pub struct SourceArgs {
     /// over UDP.
     #[arg(long, value_name = "HOST:PORT")]
     pub osc: Option<String>,
-    /// Elbow heading correction (removes 6-axis heading drift from the elbow's 2-DOF
-    /// constraint): elbow or off (default: elbow with independent headings).
+    /// Magnetometer-free heading corrections (remove 6-axis heading drift): both (the
+    /// shoulder's filter and the elbow's 2-DOF constraint), elbow, shoulder or off (default:
+    /// both with independent headings, elbow with a host-9d torso or upper arm, off with shared
+    /// headings).
     #[arg(long, value_enum)]
     pub heading_correction: Option<crate::heading::HeadingCorrection>,
     /// Serve the Lab Streaming Layer stream (name and scope from the `[lsl]` config table).

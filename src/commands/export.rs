@@ -71,11 +71,11 @@ pub struct ExportArgs {
     /// calibration's T-pose, where OpenSense's IMUPlacer calibrates).
     #[arg(long, value_name = "T", value_parser = crate::cli::values::pose_time_s)]
     pub from: Option<f64>,
-    /// Elbow heading correction (removes 6-axis heading drift): elbow or off (default: the
-    /// session's; elbow with independent headings).
+    /// Heading corrections (remove 6-axis heading drift): both, elbow, shoulder or off
+    /// (default: the session's; both with independent headings).
     #[arg(long, value_enum)]
     pub heading_correction: Option<crate::heading::HeadingCorrection>,
-    /// The elbow heading correction exactly as the live monitor applied it, instead of the
+    /// The heading corrections exactly as the live monitor applied it, instead of the
     /// forward–backward smoothed one.
     #[arg(long)]
     pub causal: bool,

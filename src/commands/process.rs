@@ -110,12 +110,12 @@ pub struct ProcessArgs {
     /// Session directory: output frame rate, Hz (default: the rate the live monitor ran at).
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
-    /// Elbow heading correction, elbow or off (default: the session's, else the
-    /// configuration's: elbow with independent headings). A CSV may carry `gx,gy,gz` (rad/s,
-    /// sensor frame) for it, and `ax,ay,az` (m/s²).
+    /// Heading corrections: both, elbow, shoulder or off (default: the session's, else the
+    /// configuration's: both with independent headings). A CSV may carry `gx,gy,gz` (rad/s,
+    /// sensor frame) for them, and `ax,ay,az` (m/s², the shoulder's joint-centre constraint).
     #[arg(long, value_enum)]
     pub heading_correction: Option<crate::heading::HeadingCorrection>,
-    /// With the elbow heading correction: as the live monitor applies it (causal), not the
+    /// With a heading correction: as the live monitor applies it (causal), not the
     /// forward–backward smoothed one.
     #[arg(long)]
     pub causal: bool,
