@@ -198,6 +198,14 @@ mod tests {
         );
         assert_eq!(labels[28], "forearm_qz");
         assert_eq!(
+            &labels[29..],
+            &["humeral_inclination", "forearm_inclination"]
+        );
+        assert_eq!(
+            (ch[29].unit.as_str(), ch[29].marker.as_str()),
+            ("degrees", "upper_arm")
+        );
+        assert_eq!(
             (ch[3].unit.as_str(), ch[3].marker.as_str()),
             ("degrees", "elbow")
         );
@@ -210,7 +218,10 @@ mod tests {
         assert_eq!(both.len(), 2 * CHANNEL_COUNT);
         assert_eq!(both[3].label, "right_elbow_flexion");
         assert_eq!(both[CHANNEL_COUNT + 3].label, "left_elbow_flexion");
-        assert_eq!(both[2 * CHANNEL_COUNT - 1].label, "left_forearm_qz");
+        assert_eq!(
+            both[2 * CHANNEL_COUNT - 1].label,
+            "left_forearm_inclination"
+        );
         assert_eq!(both[CHANNEL_COUNT + 3].marker, "elbow");
     }
 
@@ -239,6 +250,11 @@ mod tests {
         assert!((wrist - out.positions.wrist).length() < 1e-6);
         assert_eq!(v[21], ua.w as f32);
         assert_eq!(v[23], ua.y as f32);
+        let inclination = [
+            out.angles.humeral_inclination_deg,
+            out.angles.forearm_inclination_deg,
+        ];
+        assert_eq!(v[29..], inclination.map(|d| d as f32));
         let both = body_sample(&[None, Some(&out)]);
         assert_eq!(both.len(), 2 * CHANNEL_COUNT);
         assert!(both[..CHANNEL_COUNT].iter().all(|v| v.is_nan()));
