@@ -389,14 +389,12 @@ fn refuse_motion_flags(opts: &ExportOptions) -> Result<(), RecordingError> {
 /// Why `--causal` would do nothing with `cfg`: it says how the elbow heading correction runs,
 /// and the correction is off.
 pub fn causal_without_correction(cfg: &Config) -> Option<String> {
-    (cfg.calibration.heading_correction_mode() == crate::heading::HeadingCorrection::Off).then(
-        || {
-            "--causal says how the elbow heading correction is applied, and it is off here \
+    (cfg.heading_correction_mode() == crate::heading::HeadingCorrection::Off).then(|| {
+        "--causal says how the elbow heading correction is applied, and it is off here \
              (shared headings or --heading-correction off): drop --causal, or turn the \
              correction on with --heading-correction elbow"
-                .to_string()
-        },
-    )
+            .to_string()
+    })
 }
 
 /// `--causal` and `--offline` where they would change nothing are refused.

@@ -40,6 +40,14 @@ pub struct JointAngles {
     pub plane_valid: bool,
     /// The ISB Y-X'-Y'' shoulder angles.
     pub isb: IsbShoulder,
+    /// [`super::humeral_inclination_deg`]: the upper arm's long axis to the downward vertical,
+    /// 0 hanging, 90 horizontal, 180 overhead; no heading drift moves it.
+    #[serde(default)]
+    pub humeral_inclination_deg: f64,
+    /// [`super::forearm_inclination_deg`]: the forearm's long axis to the downward vertical;
+    /// drift-free.
+    #[serde(default)]
+    pub forearm_inclination_deg: f64,
 }
 
 impl JointAngles {
@@ -100,6 +108,8 @@ pub fn joint_angles(model: &BodyModel, g: &SegmentOrientations) -> JointAngles {
         forearm_rotation_deg: twist_angle_z(elbow_rel).to_degrees(),
         plane_valid: away_from_poles(elevation),
         isb: isb_shoulder(shoulder_rel),
+        humeral_inclination_deg: super::humeral_inclination_deg(model, g),
+        forearm_inclination_deg: super::forearm_inclination_deg(model, g),
     }
 }
 
@@ -186,6 +196,23 @@ mod tests {
         // The ISB plane and elevation agree with the stable columns.
         assert!((a.shoulder_plane_deg - alpha).abs() < 1e-9);
         assert!((a.shoulder_elevation_deg + beta).abs() < 1e-9);
+    }
+
+    #[test]
+    fn joint_angles_carry_the_inclinations() {
+        let model = right();
+        let g = arm(DQuat::IDENTITY, DQuat::from_rotation_x(FRAC_PI_2));
+        let a = joint_angles(&model, &g);
+        assert_eq!(
+            a.humeral_inclination_deg,
+            super::super::humeral_inclination_deg(&model, &g)
+        );
+        assert_eq!(
+            a.forearm_inclination_deg,
+            super::super::forearm_inclination_deg(&model, &g)
+        );
+        assert!((a.humeral_inclination_deg - 90.0).abs() < 1e-9);
+        assert!(a.forearm_inclination_deg.abs() < 1e-9);
     }
 
     #[test]

@@ -194,6 +194,8 @@ mod tests {
                 axial_rotation_deg: 0.0,
                 valid: false,
             },
+            humeral_inclination_deg: elevation,
+            forearm_inclination_deg: elevation,
         }
     }
 
