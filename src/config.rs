@@ -326,6 +326,15 @@ impl Config {
         }
     }
 
+    /// The built-in simulator's settings for this body: the `[simulator]` table, with both
+    /// arms (five boards) when `[body] arms` is `both`.
+    pub fn simulator_settings(&self) -> SimSettings {
+        SimSettings {
+            both_arms: self.body.arms() == Arms::Both,
+            ..self.simulator.clone()
+        }
+    }
+
     /// The body: its arms and their lengths.
     pub fn body(&self) -> Body {
         Body::new(

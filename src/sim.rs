@@ -1,5 +1,6 @@
-//! The built-in simulated subject: a virtual right (or left) arm performing the paper's movement
-//! sequence, seen by three GY-87-like sensors, emitted as armcap frame-protocol wire bytes.
+//! The built-in simulated subject: a virtual right (or left) arm, or both arms, performing the
+//! paper's movement sequence, seen by three (five) GY-87-like sensors on one board, emitted as
+//! armcap frame-protocol wire bytes.
 //!
 //! Owns the sensor model (arbitrary mountings, per-sensor heading offsets and DMP-like heading
 //! drift, noise, Q14 quantisation, raw gyro/accel/mag), the elbow's joint axes, and optional
@@ -7,15 +8,20 @@
 //! force of its own sensor's position (linear acceleration minus gravity, in the sensor frame),
 //! the trunk turning about a centre low in the spine; optionally the skin moves each arm sensor
 //! against its bone and the shoulder centre moves with the scapula ([`tissue`]; both off by
-//! default). Produces bytes only: the
+//! default). With both arms ([`arms`]) the left arm follows the script late and smaller, so the
+//! two never move alike; the cues ([`cues`]) move each arm as asked. Produces bytes only: the
 //! bytes go through the same decoder as a real board's. Must not touch I/O or the UI; time is
-//! injected by the caller. Ground truth is available through [`Simulator::truth_at`].
+//! injected by the caller. Ground truth is available through [`Simulator::truth_at`] and
+//! [`Simulator::truth_of`].
 
+pub mod arms;
 pub mod boards;
 pub mod body;
+pub mod cues;
 pub mod drift;
 pub mod motion;
 pub mod rng;
+mod sensor;
 pub mod source;
 pub mod tissue;
 pub mod varied;
@@ -23,14 +29,18 @@ pub mod varied;
 use glam::{DMat3, DQuat, DVec3};
 
 pub use crate::calibration::Cue;
-use crate::kinematics::rotation_angle;
+use crate::kinematics::Side;
 use crate::protocol::frame::{self, RawSampleFrame};
 use crate::protocol::{DeviceInfo, DeviceStatus, SampleFlags, SensorInfo, SensorStatus};
+use arms::SimArm;
 use body::Subject;
 pub use body::{BodyPose, SimBody};
+pub use cues::CUE_BLEND_S;
+use cues::{CueLog, tumble};
 use drift::HeadingDrift;
 pub use motion::{ArmAngles, ElbowAxes};
 use rng::Rng;
+use sensor::{Placement, SimSensor, default_slot, new_sensor};
 pub use source::{SimConnector, SimProbe};
 use tissue::Wobble;
 pub use tissue::{Scapula, SoftTissue};
@@ -46,8 +56,6 @@ const STATUS_PERIOD_S: f64 = 1.0;
 /// Half-step of the central differences that give the raw gyro (orientation) and accelerometer
 /// (position, second difference) from the pose, s.
 const DIFFERENCE_STEP_S: f64 = 1e-3;
-/// Half-step of the central difference that gives the bones' angular speed for the wobble, s.
-const SPEED_STEP_S: f64 = 5e-3;
 
 /// Faults the simulator can inject, as probabilities per emitted frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -92,8 +100,13 @@ pub struct SimSettings {
     pub seed: u64,
     /// Facing direction of the subject in the earth frame, degrees from magnetic north.
     pub facing_deg: f64,
-    /// Mirror the motion onto the left arm.
+    /// Mirror the motion onto the left arm (one arm).
     pub left: bool,
+    /// Both arms: five boards (torso, right upper arm and forearm, left upper arm and
+    /// forearm). Not a `[simulator]` key: set from `[body] arms` / `--arms` (see
+    /// `Config::simulator_settings`).
+    #[serde(skip)]
+    pub both_arms: bool,
     /// Magnetometer distortion, 0 (none) to 1 (strong: ~20 µT hard iron, ~15 % soft iron),
     /// fixed per sensor from the seed: what the `M` magnetometer calibration removes.
     pub mag_distortion: f64,
@@ -105,6 +118,9 @@ pub struct SimSettings {
     /// Heading drift of each sensor's (DMP) earth frame, torso, upper arm, forearm, degrees per
     /// minute, counter-clockwise seen from above; what a 6-axis filter's gyro bias does.
     pub heading_drift_deg_per_min: [f64; 3],
+    /// With both arms: the heading drift of the left upper arm's and forearm's sensors,
+    /// degrees per minute (the torso's and the right arm's are `heading_drift_deg_per_min`).
+    pub heading_drift_left_deg_per_min: [f64; 2],
     /// Random walk added to every sensor's heading: standard deviation of its change over one
     /// minute, degrees per √minute.
     pub heading_walk_deg_per_sqrt_min: f64,
@@ -117,6 +133,9 @@ pub struct SimSettings {
     /// (default 0, 1, 2): a permutation puts the boards on other segments than the
     /// configuration maps them to, as a subject wired up in a hurry would be.
     pub sensor_ids: [u8; 3],
+    /// With both arms: the wire id of the board on the left upper arm and forearm (default 3,
+    /// 4: the built-in five-sensor map's).
+    pub left_sensor_ids: [u8; 2],
     /// Injected faults.
     pub faults: Faults,
     /// Body geometry: segment lengths, where the sensors sit, the trunk's centre of rotation.
@@ -136,80 +155,23 @@ impl Default for SimSettings {
             seed: 7,
             facing_deg: 30.0,
             left: false,
+            both_arms: false,
             mag_distortion: 0.0,
             motion: SimMotion::Script,
             varied_trunk_scale: 1.0,
             heading_drift_deg_per_min: [0.0; 3],
+            heading_drift_left_deg_per_min: [0.0; 2],
             heading_walk_deg_per_sqrt_min: 0.0,
             elbow_flexion_axis_tilt_deg: [0.0; 2],
             elbow_pronation_axis_tilt_deg: [0.0; 2],
             sensor_ids: [0, 1, 2],
+            left_sensor_ids: arms::default_left_ids(),
             faults: Faults::default(),
             body: SimBody::DEFAULT,
             soft_tissue: SoftTissue::NONE,
             scapula: Scapula::default(),
         }
     }
-}
-
-/// Seconds the simulated subject takes to move into a cued pose (or back to the script).
-pub const CUE_BLEND_S: f64 = 1.0;
-
-/// Frequency of the assignment cues' movements, Hz (a comfortable swing).
-const CUE_SWING_HZ: f64 = 0.8;
-
-/// The pose (torso, arm) a cue asks for `s_s` seconds after it was given; `None` = stay as
-/// you are. The assignment cues move one segment and keep the others still: the upper-arm cue
-/// swings the arm at the shoulder (elbow fixed), the forearm cue bends the elbow (upper arm
-/// fixed), the torso cue leans the trunk (the arm rides along).
-fn cue_pose(cue: Cue, s_s: f64) -> Option<(DQuat, ArmAngles)> {
-    let swing = (std::f64::consts::TAU * CUE_SWING_HZ * s_s).sin();
-    let upright = DQuat::IDENTITY;
-    match cue {
-        Cue::TPose => Some((upright, ArmAngles::T_POSE)),
-        Cue::NPose => Some((upright, ArmAngles::N_POSE)),
-        Cue::Rotate | Cue::MoveLeftUpperArm | Cue::MoveLeftForearm => None,
-        Cue::MoveUpperArm => Some((
-            upright,
-            ArmAngles::new(30.0, 50.0 + 30.0 * swing, 0.0, 20.0, 0.0),
-        )),
-        Cue::MoveForearm => Some((
-            upright,
-            ArmAngles::new(30.0, 20.0, 0.0, 60.0 + 45.0 * swing, 0.0),
-        )),
-        Cue::LeanTorso => Some((
-            DQuat::from_rotation_z(-15f64.to_radians() * swing),
-            ArmAngles::new(0.0, 10.0, 0.0, 10.0, 0.0),
-        )),
-    }
-}
-
-/// Where the board with wire id `id` is wired, as on the armcap firmware's default
-/// `SENSOR_TABLE`: id 0 on `Wire` channel 0, id 1 alone on `Wire1`, id 2 on `Wire` channel 1
-/// (further ids on further channels).
-fn default_slot(id: u8) -> crate::protocol::BusSlot {
-    let (bus, mux_channel) = match id {
-        0 => (0, Some(0)),
-        1 => (1, None),
-        n => (0, Some(n - 1)),
-    };
-    crate::protocol::BusSlot { bus, mux_channel }
-}
-
-/// A slow tumble that points every sensor axis in every direction within about half a minute
-/// (incommensurate rates about z, x, z), s → rotation.
-fn tumble(t_s: f64) -> DQuat {
-    DQuat::from_rotation_z(0.9 * t_s)
-        * DQuat::from_rotation_x(0.55 * t_s)
-        * DQuat::from_rotation_z(1.3 * t_s)
-}
-
-/// One interval during which the subject followed a cue instead of its script.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct CueSpan {
-    start_s: f64,
-    end_s: f64,
-    cue: Cue,
 }
 
 /// Ground truth at one instant.
@@ -224,22 +186,6 @@ pub struct Truth {
     pub segments: [DQuat; 3],
 }
 
-/// One simulated sensor (the board on the segment of its index: torso, upper arm, forearm):
-/// its wire id, mounting and (DMP-like) private heading.
-#[derive(Clone, Debug)]
-struct SimSensor {
-    id: u8,
-    /// Sensor frame → segment frame.
-    mounting: DQuat,
-    /// Extra heading of this sensor's DMP earth frame about earth z, radians.
-    heading_offset_rad: f64,
-    seq: u16,
-    next_t_s: f64,
-    /// Magnetometer distortion: raw = soft · true + hard, µT.
-    mag_soft: DMat3,
-    mag_hard_ut: DVec3,
-}
-
 /// The simulator: call [`Simulator::advance`] with the elapsed time to get the bytes a board
 /// would have sent meanwhile.
 #[derive(Clone, Debug)]
@@ -252,44 +198,18 @@ pub struct Simulator {
     next_hello_s: f64,
     next_status_s: f64,
     boot_us: u32,
-    cues: Vec<CueSpan>,
-    drift: HeadingDrift,
+    cues: CueLog,
+    /// Heading drift of the torso and first arm's sensors, then (two arms) of the left's.
+    drift: Vec<HeadingDrift>,
     varied: Option<VariedScript>,
     elbow: ElbowAxes,
-    subject: Subject,
+    /// The simulated arms, the one or the right first.
+    arms: Vec<SimArm>,
 }
 
 /// Body frame (X anterior, Y up, Z right) → ENU earth frame of a subject facing north.
 fn body_to_enu() -> DQuat {
     DQuat::from_mat3(&DMat3::from_cols(DVec3::Y, DVec3::Z, DVec3::X))
-}
-
-/// Sensor `id` with its mounting, heading and magnetometer distortion drawn from `rng`.
-/// The board on segment `index` (0 torso, 1 upper arm, 2 forearm), sending as wire id `id`.
-fn new_sensor(settings: &SimSettings, rng: &mut Rng, index: u8, id: u8, rate: f64) -> SimSensor {
-    // The torso board lies flat on the sternum, chip side out: sensor +z = anterior.
-    let mounting = if index == 0 {
-        DQuat::from_rotation_arc(DVec3::Z, DVec3::X)
-            * DQuat::from_rotation_z(rng.uniform() * std::f64::consts::TAU)
-    } else {
-        random_rotation(rng)
-    };
-    let k = settings.mag_distortion.clamp(0.0, 1.0);
-    let mut v = || DVec3::new(rng.normal(), rng.normal(), rng.normal());
-    let (a, b) = (v(), v());
-    let soft = DMat3::IDENTITY
-        + DMat3::from_cols(a, b, a.cross(b) * 0.1) * (0.05 * k)
-        + DMat3::from_cols(a, b, a.cross(b) * 0.1).transpose() * (0.05 * k);
-    let hard = v().normalize_or_zero() * (20.0 * k);
-    SimSensor {
-        id,
-        mounting,
-        heading_offset_rad: (rng.uniform() - 0.5) * std::f64::consts::TAU,
-        seq: (rng.next_u64() & 0xFFFF) as u16,
-        next_t_s: f64::from(index) / (3.0 * rate),
-        mag_soft: soft,
-        mag_hard_ut: hard,
-    }
 }
 
 /// The elbow axes the settings ask for; exactly [`ElbowAxes::NOMINAL`] when untilted, so the
@@ -306,12 +226,73 @@ fn elbow_axes(settings: &SimSettings) -> ElbowAxes {
     }
 }
 
-fn random_rotation(rng: &mut Rng) -> DQuat {
-    let q = DQuat::from_xyzw(rng.normal(), rng.normal(), rng.normal(), rng.normal());
-    if q.length() < 1e-6 {
-        DQuat::IDENTITY
+/// The sensors of `settings`: torso, upper arm, forearm drawn from `rng` (the one-arm
+/// subject's), then with both arms the left upper arm and forearm from a salted stream.
+fn new_sensors(settings: &SimSettings, rng: &mut Rng, rate: f64) -> Vec<SimSensor> {
+    let count = if settings.both_arms { 5 } else { 3 };
+    let ids = settings.sensor_ids;
+    let mut sensors: Vec<SimSensor> = (0..3)
+        .map(|index| {
+            let at = Placement {
+                id: ids[index],
+                arm: 0,
+                segment: index,
+                index,
+                count,
+            };
+            new_sensor(settings, rng, at, rate)
+        })
+        .collect();
+    if settings.both_arms {
+        let mut left_rng = Rng::new(settings.seed ^ arms::LEFT_SALT);
+        for (k, id) in settings.left_sensor_ids.into_iter().enumerate() {
+            let at = Placement {
+                id,
+                arm: 1,
+                segment: k + 1,
+                index: 3 + k,
+                count,
+            };
+            sensors.push(new_sensor(settings, &mut left_rng, at, rate));
+        }
+    }
+    sensors
+}
+
+/// The heading drift of every sensor: the torso's and first arm's as a one-arm subject's,
+/// the left arm's (two arms) from a salted stream.
+fn new_drift(settings: &SimSettings) -> Vec<HeadingDrift> {
+    let walk = settings.heading_walk_deg_per_sqrt_min;
+    let mut drift = vec![HeadingDrift::new(
+        settings.seed,
+        &settings.heading_drift_deg_per_min,
+        walk,
+    )];
+    if settings.both_arms {
+        drift.push(HeadingDrift::new(
+            settings.seed ^ arms::LEFT_SALT,
+            &settings.heading_drift_left_deg_per_min,
+            walk,
+        ));
+    }
+    drift
+}
+
+/// The simulated arms of `settings` with their subject.
+fn new_arms(settings: &SimSettings) -> Vec<SimArm> {
+    let tissue = settings.soft_tissue.sanitised();
+    let subject = Subject {
+        body: settings.body.sanitised(),
+        tissue,
+        scapula: settings.scapula.sanitised(),
+        wobble: Wobble::new(settings.seed, tissue.wobble_hz),
+    };
+    if settings.both_arms {
+        SimArm::both(subject, settings.seed).into()
+    } else if settings.left {
+        vec![SimArm::only(Side::Left, subject)]
     } else {
-        q.normalize()
+        vec![SimArm::only(Side::Right, subject)]
     }
 }
 
@@ -320,28 +301,15 @@ impl Simulator {
     pub fn new(settings: SimSettings) -> Self {
         let mut rng = Rng::new(settings.seed);
         let rate = settings.rate_hz.clamp(1.0, 2000.0);
-        let ids = settings.sensor_ids;
-        let sensors = (0..3u8)
-            .map(|index| new_sensor(&settings, &mut rng, index, ids[usize::from(index)], rate))
-            .collect();
+        let sensors = new_sensors(&settings, &mut rng, rate);
         let boot_us = (rng.next_u64() & 0xFFFF_FFFF) as u32;
-        let drift = HeadingDrift::new(
-            settings.seed,
-            settings.heading_drift_deg_per_min,
-            settings.heading_walk_deg_per_sqrt_min,
-        );
         let varied = (settings.motion == SimMotion::Varied).then(|| {
             VariedScript::new(settings.seed).with_trunk_scale(settings.varied_trunk_scale)
         });
-        let elbow = elbow_axes(&settings);
-        let tissue = settings.soft_tissue.sanitised();
-        let subject = Subject {
-            body: settings.body.sanitised(),
-            tissue,
-            scapula: settings.scapula.sanitised(),
-            wobble: Wobble::new(settings.seed, tissue.wobble_hz),
-        };
         Simulator {
+            drift: new_drift(&settings),
+            elbow: elbow_axes(&settings),
+            arms: new_arms(&settings),
             settings: SimSettings {
                 rate_hz: rate,
                 ..settings
@@ -353,11 +321,8 @@ impl Simulator {
             next_hello_s: 0.0,
             next_status_s: 0.0,
             boot_us,
-            cues: Vec::new(),
-            drift,
+            cues: CueLog::default(),
             varied,
-            elbow,
-            subject,
         }
     }
 
@@ -366,8 +331,19 @@ impl Simulator {
         self.elbow
     }
 
+    /// The sides of the simulated arms, the one or the right first.
+    pub fn sides(&self) -> Vec<Side> {
+        self.arms.iter().map(|a| a.side).collect()
+    }
+
+    /// How many boards the subject wears (3, or 5 with both arms).
+    pub fn sensor_count(&self) -> usize {
+        self.sensors.len()
+    }
+
     /// The true mounting of sensor `index` (sensor → its segment frame), which calibration
-    /// estimates; identity for an index out of range.
+    /// estimates; identity for an index out of range. Indices follow the built-in sensor
+    /// map: torso, upper arm, forearm (the right's with both arms), then the left's.
     pub fn true_mounting(&self, index: usize) -> DQuat {
         self.sensors
             .get(index)
@@ -377,10 +353,10 @@ impl Simulator {
     /// Heading of sensor `index`'s earth frame at `t_s` relative to t = 0, rad (the drift,
     /// counter-clockwise seen from above). Known up to the time simulated so far.
     pub fn heading_drift_rad(&self, index: usize, t_s: f64) -> f64 {
-        if index < self.sensors.len() {
-            self.drift.at(index, t_s)
-        } else {
-            0.0
+        match index {
+            0..3 => self.drift[0].at(index, t_s),
+            3..5 if self.drift.len() > 1 => self.drift[1].at(index - 3, t_s),
+            _ => 0.0,
         }
     }
 
@@ -409,101 +385,51 @@ impl Simulator {
 
     /// From `now_s` on, follow `cue` (or, with `None`, go back to the script where it was left).
     pub fn cue(&mut self, now_s: f64, cue: Option<Cue>) {
-        if let Some(last) = self.cues.last_mut().filter(|c| c.end_s > now_s) {
-            if Some(last.cue) == cue {
-                return;
-            }
-            last.end_s = now_s.max(last.start_s);
-        }
-        if let Some(cue) = cue {
-            self.cues.push(CueSpan {
-                start_s: now_s,
-                end_s: f64::INFINITY,
-                cue,
-            });
-        }
-    }
-
-    /// Script time at `t_s`: wall time minus the time spent following cues.
-    fn script_time(&self, t_s: f64) -> f64 {
-        let cued: f64 = self
-            .cues
-            .iter()
-            .filter(|c| c.start_s < t_s)
-            .map(|c| c.end_s.min(t_s) - c.start_s)
-            .sum();
-        t_s - cued
-    }
-
-    /// Scripted pose at `t_s` ignoring cues from `span` on (for blending out of it).
-    fn pose_before(&self, t_s: f64, depth: usize) -> (DQuat, ArmAngles) {
-        let spans = &self.cues[..depth];
-        let Some(span) = spans.iter().rev().find(|c| c.start_s <= t_s) else {
-            return self.script_pose(self.script_time(t_s));
-        };
-        let index = spans.iter().rposition(|c| c == span).unwrap_or(0);
-        let start = || self.pose_before(span.start_s, index);
-        let target = |t: f64| cue_pose(span.cue, t - span.start_s).unwrap_or_else(start);
-        let blend = |from: (DQuat, ArmAngles), to: (DQuat, ArmAngles), s: f64| {
-            let e = motion::ease(s);
-            (from.0.slerp(to.0, e), ArmAngles::lerp(&from.1, &to.1, e))
-        };
-        let held = |t: f64| blend(start(), target(t), (t - span.start_s) / CUE_BLEND_S);
-        if t_s < span.end_s {
-            held(t_s)
-        } else {
-            let script = self.script_pose(self.script_time(t_s));
-            blend(held(span.end_s), script, (t_s - span.end_s) / CUE_BLEND_S)
-        }
+        self.cues.cue(now_s, cue);
     }
 
     /// Ground truth of every simulated arm at `t_s`, with its side.
-    pub fn truths_at(&self, t_s: f64) -> Vec<(crate::kinematics::Side, ArmAngles)> {
-        let side = if self.settings.left {
-            crate::kinematics::Side::Left
-        } else {
-            crate::kinematics::Side::Right
-        };
-        vec![(side, self.truth_at(t_s).angles)]
+    pub fn truths_at(&self, t_s: f64) -> Vec<(Side, ArmAngles)> {
+        self.arms
+            .iter()
+            .map(|arm| (arm.side, self.truth_of_arm(arm, t_s).angles))
+            .collect()
     }
 
-    /// Ground truth at `t_s` (following any cues given so far).
+    /// Ground truth of the first simulated arm at `t_s` (following any cues given so far).
     pub fn truth_at(&self, t_s: f64) -> Truth {
-        let (torso, angles) = self.pose_before(t_s, self.cues.len());
-        let mut segments = motion::segments_with_elbow(torso, &angles, &self.elbow);
-        if self.settings.left {
-            segments = segments.map(|q| DQuat::from_xyzw(-q.x, -q.y, q.z, q.w));
-        }
+        self.truth_of_arm(&self.arms[0], t_s)
+    }
+
+    /// Ground truth of the arm on `side` at `t_s`, if that arm is simulated.
+    pub fn truth_of(&self, side: Side, t_s: f64) -> Option<Truth> {
+        let arm = self.arms.iter().find(|a| a.side == side)?;
+        Some(self.truth_of_arm(arm, t_s))
+    }
+
+    fn truth_of_arm(&self, arm: &SimArm, t_s: f64) -> Truth {
+        let script = |tau: f64| self.script_pose(tau);
+        let (torso, angles) = arm.angles_at(&self.cues, &script, t_s);
+        let segments = arm.segments(torso, &angles, &self.elbow);
         Truth { angles, segments }
     }
 
-    /// The body at `t_s` (following any cues given so far): bones, the skin under each sensor,
-    /// sensor positions and joint centres, in the simulation's world frame (the body frame at
-    /// the T-pose, m). The bones are [`Simulator::truth_at`]'s segments.
+    /// The body of the first arm at `t_s` (following any cues given so far): bones, the skin
+    /// under each sensor, sensor positions and joint centres, in the simulation's world frame
+    /// (the body frame at the T-pose, m). The bones are [`Simulator::truth_at`]'s segments.
     pub fn body_pose_at(&self, t_s: f64) -> BodyPose {
-        let bones_at = |t: f64| {
-            let (torso, angles) = self.pose_before(t, self.cues.len());
-            (
-                motion::segments_with_elbow(torso, &angles, &self.elbow),
-                angles,
-            )
-        };
-        let (bones, angles) = bones_at(t_s);
-        let speed = if self.subject.tissue.wobble_deg == 0.0 {
-            [0.0; 2]
-        } else {
-            let (a, b) = (
-                bones_at(t_s - SPEED_STEP_S).0,
-                bones_at(t_s + SPEED_STEP_S).0,
-            );
-            [1, 2].map(|i| rotation_angle(a[i], b[i]) / (2.0 * SPEED_STEP_S))
-        };
-        let pose = self.subject.pose(t_s, bones, &angles, speed);
-        if self.settings.left {
-            pose.mirrored()
-        } else {
-            pose
-        }
+        self.arm_pose(0, t_s)
+    }
+
+    /// The body of the arm on `side` at `t_s` (as [`Simulator::body_pose_at`]), if simulated.
+    pub fn body_pose_of(&self, side: Side, t_s: f64) -> Option<BodyPose> {
+        let i = self.arms.iter().position(|a| a.side == side)?;
+        Some(self.arm_pose(i, t_s))
+    }
+
+    fn arm_pose(&self, arm: usize, t_s: f64) -> BodyPose {
+        let script = |tau: f64| self.script_pose(tau);
+        self.arms[arm].pose_at(&self.cues, &script, &self.elbow, t_s)
     }
 
     /// The simulation's world frame (body frame at the T-pose) → the shared ENU frame.
@@ -512,23 +438,20 @@ impl Simulator {
     }
 
     /// Sensor `index`'s true orientation (sensor → its own earth frame, z up) at `t_s` in
-    /// `pose`, and the same in the shared ENU frame (what a 9-axis filter would report).
+    /// `pose` (its arm's), and the same in the shared ENU frame (what a 9-axis filter would
+    /// report).
     fn sensor_orientation(&self, index: usize, t_s: f64, pose: &BodyPose) -> (DQuat, DQuat) {
         let s = &self.sensors[index];
-        let g = pose.skins[index];
+        let g = pose.skins[s.segment];
         let mut enu = self.enu_from_world() * g * s.mounting;
-        let rotating = self
-            .cues
-            .iter()
-            .find(|c| c.cue == Cue::Rotate && c.start_s <= t_s && t_s < c.end_s);
-        if let Some(c) = rotating {
+        if let Some(held_s) = self.cues.rotating_for(t_s) {
             // Held in the hand and turned about its own centre.
-            enu = (enu * tumble((t_s - c.start_s) * (1.0 + 0.2 * index as f64))).normalize();
+            enu = (enu * tumble(held_s * (1.0 + 0.2 * index as f64))).normalize();
         }
-        let heading = if self.drift.is_off() {
+        let heading = if self.drift.iter().all(HeadingDrift::is_off) {
             s.heading_offset_rad
         } else {
-            s.heading_offset_rad + self.drift.at(index, t_s)
+            s.heading_offset_rad + self.heading_drift_rad(index, t_s)
         };
         (DQuat::from_rotation_z(heading) * enu, enu)
     }
@@ -536,7 +459,9 @@ impl Simulator {
     /// Advance simulated time by `dt_s`, appending the wire bytes of everything sent meanwhile.
     pub fn advance(&mut self, dt_s: f64, out: &mut Vec<u8>) {
         let end = self.t_s + dt_s.max(0.0);
-        self.drift.extend_to(end + 1.0);
+        for d in &mut self.drift {
+            d.extend_to(end + 1.0);
+        }
         let crash = self.settings.faults.crash_after_s;
         if crash > 0.0 && end >= crash {
             panic!("simulated crash at t = {crash} s (simulator.faults.crash_after_s)");
@@ -575,6 +500,7 @@ impl Simulator {
     }
 
     fn emit_hello(&mut self, out: &mut Vec<u8>) {
+        let five = self.sensors.len() == 5;
         let sensors = self
             .sensors
             .iter()
@@ -587,7 +513,7 @@ impl Simulator {
                 gyro_lsb_per_dps: frame::Scales::DEFAULT.gyro_lsb_per_dps as f32,
                 mag_lsb_per_gauss: frame::Scales::DEFAULT.mag_lsb_per_gauss as f32,
                 lpf_cutoff_hz: 0.0,
-                slot: Some(default_slot(s.id)),
+                slot: Some(default_slot(s.id, five)),
             })
             .collect();
         let info = DeviceInfo {
@@ -629,12 +555,14 @@ impl Simulator {
     /// the sensor's position (its acceleration minus gravity), both in the sensor frame.
     fn raw_fields(&mut self, idx: usize, t_s: f64, pose: &BodyPose, f: &mut RawSampleFrame) {
         const H: f64 = DIFFERENCE_STEP_S;
-        let (before, after) = (self.body_pose_at(t_s - H), self.body_pose_at(t_s + H));
+        let arm = self.sensors[idx].arm;
+        let (before, after) = (self.arm_pose(arm, t_s - H), self.arm_pose(arm, t_s + H));
         let (_, q0) = self.sensor_orientation(idx, t_s - H, &before);
         let (_, q1) = self.sensor_orientation(idx, t_s + H, &after);
         let (_, q) = self.sensor_orientation(idx, t_s, pose);
         let omega = (q0.inverse() * q1).to_scaled_axis() / (2.0 * H);
-        let p = [before, *pose, after].map(|b| b.sensors_m[idx]);
+        let segment = self.sensors[idx].segment;
+        let p = [before, *pose, after].map(|b| b.sensors_m[segment]);
         let linear_world = (p[0] - 2.0 * p[1] + p[2]) / (H * H);
         let specific_enu =
             self.enu_from_world() * linear_world + DVec3::new(0.0, 0.0, GRAVITY_MPS2);
@@ -654,7 +582,7 @@ impl Simulator {
     }
 
     fn emit_sample(&mut self, idx: usize, t_s: f64, out: &mut Vec<u8>) {
-        let pose = self.body_pose_at(t_s);
+        let pose = self.arm_pose(self.sensors[idx].arm, t_s);
         let (q_true, _) = self.sensor_orientation(idx, t_s, &pose);
         let q = self.noisy(q_true);
         let faults = self.settings.faults;

@@ -42,6 +42,11 @@ pub struct SimulateArgs {
     /// Seed for mountings, headings, noise and faults.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
+    /// The subject's arms: right (three boards), left (the mirror image) or both (five boards on
+    /// one Due behind its multiplexer, ids 0–4 as the built-in five-sensor map: torso, right
+    /// upper arm, right forearm, left upper arm, left forearm).
+    #[arg(long, value_enum, default_value_t = crate::kinematics::Arms::Right)]
+    pub arms: crate::kinematics::Arms,
     /// Quaternion-only frames (no raw accelerometer/gyroscope/magnetometer fields).
     #[arg(long)]
     pub quat_only: bool,
@@ -138,6 +143,8 @@ pub fn sim_settings(args: &SimulateArgs) -> anyhow::Result<SimSettings> {
         rate_hz: args.rate,
         seed: args.seed,
         raw: !args.quat_only,
+        left: args.arms == crate::kinematics::Arms::Left,
+        both_arms: args.arms == crate::kinematics::Arms::Both,
         faults: args
             .faults
             .as_deref()

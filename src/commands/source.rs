@@ -119,7 +119,7 @@ fn start_live(cfg: &Config, mut engine: Engine, speed: f64, lsl: bool) -> anyhow
     let connector: Box<dyn Connector> = match cfg.source.kind {
         _ if !cfg.source.also.is_empty() => Box::new(multi_connector(cfg, epoch)?),
         SourceKind::Sim => {
-            let sim = SimConnector::new(cfg.simulator.clone(), speed);
+            let sim = SimConnector::new(cfg.simulator_settings(), speed);
             engine.set_probe(sim.probe());
             Box::new(sim)
         }

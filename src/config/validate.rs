@@ -24,7 +24,8 @@ pub fn validate(c: &Config) -> Result<(), (String, String)> {
         "must be within 1..120",
     )?;
     validate_thresholds(&c.ui.thresholds)?;
-    validate_simulator(&c.simulator)
+    validate_simulator(&c.simulator)?;
+    validate_sim_left(&c.simulator, c.body.arms() == crate::kinematics::Arms::Both)
 }
 
 /// The port's baud rate, and every sensor id and segment mapped once.
@@ -152,6 +153,21 @@ fn validate_simulator(sim: &SimSettings) -> Result<(), (String, String)> {
     Ok(())
 }
 
+/// With both arms, the simulator's five wire ids must differ (the left arm's ids mean nothing
+/// to a one-arm subject and are not checked then).
+fn validate_sim_left(sim: &SimSettings, both_arms: bool) -> Result<(), (String, String)> {
+    let mut ids: Vec<u8> = sim.sensor_ids.to_vec();
+    ids.extend(sim.left_sensor_ids);
+    ids.sort_unstable();
+    ids.dedup();
+    check(
+        !both_arms || ids.len() == 5,
+        "simulator.left_sensor_ids",
+        "with both arms, two wire ids (left upper arm, left forearm) unlike each other and \
+         the three of sensor_ids",
+    )
+}
+
 /// `kind = "udp"` needs a `udp://` port; a `udp://` port needs `kind = "udp"`; allow-list
 /// entries must parse.
 fn validate_udp(c: &Config) -> Result<(), (String, String)> {
@@ -228,6 +244,13 @@ fn validate_sim_drift(s: &SimSettings) -> Result<(), (String, String)> {
             .iter()
             .all(|r| r.is_finite() && r.abs() <= MAX_SIM_DRIFT_DEG_PER_MIN),
         "simulator.heading_drift_deg_per_min",
+        "each rate must be within ±100 °/min",
+    )?;
+    check(
+        s.heading_drift_left_deg_per_min
+            .iter()
+            .all(|r| r.is_finite() && r.abs() <= MAX_SIM_DRIFT_DEG_PER_MIN),
+        "simulator.heading_drift_left_deg_per_min",
         "each rate must be within ±100 °/min",
     )?;
     check(

@@ -19,7 +19,7 @@ use crate::sim::Simulator;
 
 /// Default step of simulated time per iteration, s (one engine frame).
 pub const STEP_S: f64 = 0.01;
-/// Sensors the simulator models.
+/// Sensors the simulator models with one arm (five with both).
 pub const SIM_SENSORS: u8 = 3;
 /// Give up a guided calibration after this much simulated time, s.
 const CALIBRATION_TIMEOUT_S: f64 = 60.0;
@@ -35,11 +35,14 @@ pub struct SimHarness {
     chunks: ChunkDecoder,
     decoded: Vec<Decoded>,
     capture: Option<CaptureSink>,
-    /// Sensors on the wire: more than the simulator's three re-encodes its samples under
-    /// further ids (sensor k repeats simulated sensor k mod 3) with real frames and CRCs.
+    /// Sensors on the wire: more than the simulator's (three, or five with both arms)
+    /// re-encodes its samples under further ids (sensor k repeats simulated sensor k mod
+    /// their number) with real frames and CRCs.
     fanout: u8,
     link_seq: u16,
     samples: u64,
+    /// The truth published to the engine, as the live simulator source does ([`SimHarness::with_probe`]).
+    probe: Option<crate::sim::SimProbe>,
 }
 
 impl SimHarness {
@@ -50,22 +53,33 @@ impl SimHarness {
             path: "simulator".into(),
         });
         engine.on_acquisition_event(&connected, 0.0);
+        let sim = Simulator::new(cfg.simulator_settings());
         SimHarness {
-            sim: Simulator::new(cfg.simulator.clone()),
+            fanout: sim.sensor_count() as u8,
+            sim,
             engine,
             now_s: 0.0,
             chunks: ChunkDecoder::frame(),
             decoded: Vec::new(),
             capture: None,
-            fanout: SIM_SENSORS,
             link_seq: 0,
             samples: 0,
+            probe: None,
         }
     }
 
-    /// Put `sensors` sensor ids on the wire (≥ 3; see the field docs).
+    /// Put `sensors` sensor ids on the wire (at least the simulator's; see the field docs).
     pub fn with_fanout(mut self, sensors: u8) -> SimHarness {
-        self.fanout = sensors.max(SIM_SENSORS);
+        self.fanout = sensors.max(self.simulated());
+        self
+    }
+
+    /// Show the simulator's truth in the engine's status (`sim_angles`), as the live
+    /// simulator source does.
+    pub fn with_probe(mut self) -> SimHarness {
+        let probe = crate::sim::SimProbe::default();
+        self.engine.set_probe(probe.clone());
+        self.probe = Some(probe);
         self
     }
 
@@ -79,7 +93,12 @@ impl SimHarness {
         let mut raw = Vec::new();
         self.sim.advance(dt_s, &mut raw);
         self.now_s += dt_s;
-        if self.fanout == SIM_SENSORS {
+        if let Some(p) = &self.probe {
+            let t = self.sim.time_s();
+            p.set(t, self.sim.truths_at(t));
+        }
+        let simulated = self.simulated();
+        if self.fanout == simulated {
             return raw;
         }
         let mut out = Vec::new();
@@ -90,7 +109,7 @@ impl SimHarness {
                 .flatten();
             match sample {
                 Some(s) => {
-                    for id in (s.sensor_id..self.fanout).step_by(usize::from(SIM_SENSORS)) {
+                    for id in (s.sensor_id..self.fanout).step_by(usize::from(simulated)) {
                         let seq = self.next_seq();
                         let fanned = frame::RawSampleFrame { sensor_id: id, ..s };
                         encode_sample(seq, &fanned, &mut out);
@@ -103,6 +122,11 @@ impl SimHarness {
             }
         }
         out
+    }
+
+    /// Sensors the simulator itself streams.
+    fn simulated(&self) -> u8 {
+        self.sim.sensor_count() as u8
     }
 
     fn next_seq(&mut self) -> u16 {

@@ -61,7 +61,7 @@ impl UdpHarness {
         });
         engine.on_acquisition_event(&connected, 0.0);
         UdpHarness {
-            boards: SimBoards::new(cfg.simulator.clone(), boards),
+            boards: SimBoards::new(cfg.simulator_settings(), boards),
             engine,
             now_s: 0.0,
             chunks: ChunkDecoder::with_boards(

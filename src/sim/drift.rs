@@ -13,27 +13,27 @@ const KNOT_S: f64 = 1.0;
 /// Salt mixed into the simulator seed so the walk does not share the noise's random stream.
 const WALK_SALT: u64 = 0xD81F_7000_0000_0002;
 
-/// Heading drift of the three sensors.
+/// Heading drift of a group of sensors (each its own rate and walk).
 #[derive(Clone, Debug)]
 pub struct HeadingDrift {
-    rate_rad_per_s: [f64; 3],
+    rate_rad_per_s: Vec<f64>,
     /// Standard deviation of one knot-to-knot step, rad.
     step_rad: f64,
     rng: Rng,
     /// Walk value at knot k (time k · KNOT_S), per sensor.
-    knots: [Vec<f64>; 3],
+    knots: Vec<Vec<f64>>,
 }
 
 impl HeadingDrift {
-    /// Drift at `rate_deg_per_min` per sensor plus a walk whose change over one minute has a
-    /// standard deviation of `walk_deg_per_sqrt_min`.
-    pub fn new(seed: u64, rate_deg_per_min: [f64; 3], walk_deg_per_sqrt_min: f64) -> Self {
+    /// Drift at `rate_deg_per_min` per sensor (one entry each) plus a walk whose change over
+    /// one minute has a standard deviation of `walk_deg_per_sqrt_min`.
+    pub fn new(seed: u64, rate_deg_per_min: &[f64], walk_deg_per_sqrt_min: f64) -> Self {
         let per_s = |deg_per_min: f64| deg_per_min.to_radians() / 60.0;
         HeadingDrift {
-            rate_rad_per_s: rate_deg_per_min.map(per_s),
+            rate_rad_per_s: rate_deg_per_min.iter().map(|r| per_s(*r)).collect(),
             step_rad: walk_deg_per_sqrt_min.to_radians() * (KNOT_S / 60.0).sqrt(),
             rng: Rng::new(seed ^ WALK_SALT),
-            knots: [vec![0.0], vec![0.0], vec![0.0]],
+            knots: vec![vec![0.0]; rate_deg_per_min.len()],
         }
     }
 
@@ -48,7 +48,7 @@ impl HeadingDrift {
             return;
         }
         let needed = (t_s.max(0.0) / KNOT_S).ceil() as usize + 2;
-        while self.knots[0].len() < needed {
+        while self.knots.first().is_some_and(|k| k.len() < needed) {
             for k in &mut self.knots {
                 let last = k.last().copied().unwrap_or(0.0);
                 k.push(last + self.step_rad * self.rng.normal());
@@ -59,8 +59,10 @@ impl HeadingDrift {
     /// Drift of sensor `index` at `t_s`, rad (counter-clockwise seen from above). Past the
     /// generated walk, the walk holds its last value.
     pub fn at(&self, index: usize, t_s: f64) -> f64 {
-        let linear = self.rate_rad_per_s[index] * t_s;
-        let k = &self.knots[index];
+        let (Some(rate), Some(k)) = (self.rate_rad_per_s.get(index), self.knots.get(index)) else {
+            return 0.0;
+        };
+        let linear = rate * t_s;
         let x = (t_s.max(0.0) / KNOT_S).min((k.len() - 1) as f64);
         let i = (x.floor() as usize).min(k.len().saturating_sub(2));
         let walk = match (k.get(i), k.get(i + 1)) {
@@ -78,14 +80,14 @@ mod tests {
 
     #[test]
     fn rate_and_walk_have_the_configured_size() {
-        let mut d = HeadingDrift::new(1, [6.0, -3.0, 0.0], 0.0);
+        let mut d = HeadingDrift::new(1, &[6.0, -3.0, 0.0], 0.0);
         d.extend_to(120.0);
         assert!((d.at(0, 60.0).to_degrees() - 6.0).abs() < 1e-9);
         assert!((d.at(1, 120.0).to_degrees() + 6.0).abs() < 1e-9);
         let mut spread = 0.0;
         let n = 200;
         for seed in 0..n {
-            let mut w = HeadingDrift::new(seed, [0.0; 3], 2.0);
+            let mut w = HeadingDrift::new(seed, &[0.0; 3], 2.0);
             w.extend_to(61.0);
             spread += w.at(2, 60.0).to_degrees().powi(2) / n as f64;
         }
@@ -98,7 +100,7 @@ mod tests {
 
     #[test]
     fn the_past_does_not_change_as_time_advances() {
-        let mut d = HeadingDrift::new(9, [1.0; 3], 1.0);
+        let mut d = HeadingDrift::new(9, &[1.0; 3], 1.0);
         d.extend_to(10.0);
         let before = d.at(1, 7.3);
         d.extend_to(500.0);

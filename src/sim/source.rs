@@ -44,7 +44,8 @@ impl SimProbe {
         arms.iter().find(|(s, _)| *s == side).map(|(_, a)| (*t, *a))
     }
 
-    fn set(&self, t_s: f64, arms: Vec<(Side, ArmAngles)>) {
+    /// Publish the truth of every simulated arm at `t_s`.
+    pub(crate) fn set(&self, t_s: f64, arms: Vec<(Side, ArmAngles)>) {
         *self
             .0
             .lock()

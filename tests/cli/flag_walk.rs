@@ -1102,6 +1102,13 @@ fn simulate_probe(flag: &str) -> Result<(), String> {
         ),
         "faults" => differ(bytes(&["--faults", "corrupt=0.5"]), bytes(&[]), "faults"),
         "seed" => differ(bytes(&["--seed", "8"]), bytes(&[]), "seed"),
+        // Both arms: five boards' samples, more bytes; the left arm: other bytes.
+        "arms" => differ(
+            bytes(&["--arms", "both"]).len() > bytes(&[]).len() * 3 / 2
+                && bytes(&["--arms", "left"]) != bytes(&["--arms", "right"]),
+            false,
+            "arms",
+        ),
         "quat_only" => differ(
             bytes(&["--quat-only"]).len() < bytes(&[]).len(),
             false,

@@ -26,7 +26,11 @@ const TRUTH_PERIOD_S: f64 = 0.05;
 
 /// The boards and network the flags ask for.
 pub fn boards_settings(args: &SimulateArgs) -> anyhow::Result<BoardsSettings> {
-    let groups = parse_groups(args.boards.as_deref().unwrap_or("0/1/2"))
+    let every = match args.arms {
+        crate::kinematics::Arms::Both => "0/1/2/3/4",
+        _ => "0/1/2",
+    };
+    let groups = parse_groups(args.boards.as_deref().unwrap_or(every))
         .map_err(|e| anyhow::anyhow!("--boards {e}"))?;
     if let Some((b, _)) = args.reboot
         && b >= groups.len()
