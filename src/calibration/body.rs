@@ -185,7 +185,9 @@ impl Calibration {
 
     /// With both arms, a "wrong side" of an arm means something else: both arms mirrored are
     /// the left and right boards swapped, one arm mirrored is that arm's own problem. Rewrites
-    /// the suspected mistakes accordingly (nothing to do for one arm).
+    /// the suspected mistakes accordingly (nothing to do for one arm). The arms may be found
+    /// mirrored one after the other (the motion check decides per arm): an arm already
+    /// settled as mirrored counts as mirrored when the other one is found so too.
     pub fn settle_side_faults(&mut self) {
         if self.arms.len() < 2 {
             return;
@@ -194,7 +196,7 @@ impl Calibration {
             a.quality
                 .suspected
                 .iter()
-                .find(|f| matches!(f, SetupFault::WrongSide { .. }))
+                .find(|f| matches!(f, SetupFault::WrongSide { .. } | SetupFault::Mirrored))
                 .copied()
         };
         let found: Vec<Option<SetupFault>> = self.arms.iter().map(wrong).collect();

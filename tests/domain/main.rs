@@ -8,6 +8,7 @@
 #[allow(dead_code)] // shared with the other test binaries; this one uses part of it
 mod support;
 
+mod both_arms;
 mod calibration_tpose_heading;
 mod fusion_broad;
 mod fusion_filter;
