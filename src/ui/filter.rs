@@ -105,8 +105,9 @@ fn heading_lines(app: &App) -> Option<(String, Level)> {
 
 /// Draw the filter table.
 pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
+    let segments = super::health::segment_width(app.filters.iter().map(|f| f.segment.as_str()));
     let widths = [
-        Constraint::Length(9),
+        Constraint::Length(segments),
         Constraint::Length(9),
         Constraint::Length(12),
         Constraint::Length(6),

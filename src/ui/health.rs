@@ -29,6 +29,17 @@ use crate::app::{App, FilterView, SensorState, SensorView, UNMAPPED};
 
 /// Below this width the quaternion columns are dropped.
 const QUAT_MIN_WIDTH: u16 = 100;
+/// Width of the segment column: a one-arm body's names (`upper_arm`) fit; a two-arm body's
+/// sided names (`upper_arm_right`) widen it, so the two arms' rows never read alike.
+pub const SEGMENT_MIN_WIDTH: u16 = 9;
+/// The segment column never grows beyond this.
+pub const SEGMENT_MAX_WIDTH: u16 = 15;
+
+/// The segment column's width for `names`.
+pub fn segment_width<'a>(names: impl Iterator<Item = &'a str>) -> u16 {
+    let longest = names.map(|n| n.chars().count()).max().unwrap_or(0);
+    (longest as u16).clamp(SEGMENT_MIN_WIDTH, SEGMENT_MAX_WIDTH)
+}
 /// Unmapped sensors shown as rows at most; more are counted in the title.
 pub const MAX_UNMAPPED_ROWS: usize = 3;
 
@@ -205,7 +216,7 @@ pub fn render_with(frame: &mut Frame, area: Rect, app: &App, theme: &Theme, filt
     ];
     let mut widths = vec![
         Constraint::Length(3),
-        Constraint::Length(9),
+        Constraint::Length(segment_width(shown(app).map(|s| s.segment.as_str()))),
         Constraint::Length(8),
         Constraint::Length(4),
         Constraint::Length(6),

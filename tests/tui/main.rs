@@ -7,5 +7,6 @@
 mod support;
 
 mod boards_pane;
+mod both_arms;
 mod ui_replay;
 mod ui_snapshots;
