@@ -7,7 +7,8 @@ window: CPU % of one core (utime + stime from /proc/PID/stat), resident memory (
 and the bytes the app writes to the terminal per second (read from the pty master). Then presses
 Space (freeze) and measures the frozen screen. Every case is run for a baseline configuration
 (3 sensors x 100 Hz, board quaternions) and the target one (3 x 200 Hz, raw 9-axis host
-fusion) in the same run, so their ratio survives a noisy shared machine.
+fusion) in the same run, so their ratio survives a noisy shared machine; and for both arms (five
+boards x 100 Hz, board quaternions, both elbow heading estimators).
 
 The simulator runs inside the measured process (on the acquisition thread), so the CPU figure
 includes generating the stream: an upper bound for a real serial port.
@@ -34,19 +35,26 @@ CALIBRATION_WAIT_S = 11.5  # countdown 1 s + capture 0.5 s, twice; the result bo
 STARTUP_S = 1.5
 
 CONFIGS = {
-    "baseline 3x100Hz board": ("board", 100.0),
-    "target 3x200Hz host-9d": ("host-9d", 200.0),
+    "baseline 3x100Hz board": ("board", 100.0, "right"),
+    "target 3x200Hz host-9d": ("host-9d", 200.0, "right"),
+    "both arms 5x100Hz board": ("board", 100.0, "both"),
+}
+
+SEGMENTS = {
+    "right": ["torso", "upper_arm", "forearm"],
+    "both": ["torso", "upper_arm_right", "forearm_right", "upper_arm_left", "forearm_left"],
 }
 
 
-def config_text(fusion, rate_hz):
-    """A config file: three sensors with `fusion`, the simulator at `rate_hz`."""
+def config_text(fusion, rate_hz, arms):
+    """A config file: the sensors of `arms` with `fusion`, the simulator at `rate_hz`."""
     sensors = "".join(
         f'[[sensor]]\nid = {i}\nsegment = "{seg}"\nfusion = "{fusion}"\n\n'
-        for i, seg in enumerate(["torso", "upper_arm", "forearm"])
+        for i, seg in enumerate(SEGMENTS[arms])
     )
     return (
         sensors
+        + f'[body]\narms = "{arms}"\n\n'
         + "[calibration]\ncountdown_s = 1.0\n\n"
         + f"[simulator]\nrate_hz = {rate_hz}\nraw = true\n"
     )
@@ -127,11 +135,11 @@ class Tui:
         return self.proc.returncode
 
 
-def measure(name, fusion, rate_hz, args):
+def measure(name, fusion, rate_hz, arms, args):
     cols, rows = (int(v) for v in args.size.split("x"))
     total = STARTUP_S + CALIBRATION_WAIT_S + args.moving + args.frozen + 5
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
-        f.write(config_text(fusion, rate_hz))
+        f.write(config_text(fusion, rate_hz, arms))
         cfg = f.name
     try:
         tui = Tui(cfg, cols, rows, args.fps, total)
@@ -166,10 +174,12 @@ def main():
         sys.exit(f"{BIN} missing: run `cargo build --release` first")
     print(f"resources: {args.size} at {args.fps} fps, moving {args.moving} s, frozen {args.frozen} s")
     results = {name: measure(name, *spec, args) for name, spec in CONFIGS.items()}
-    (base_m, _), (tgt_m, _) = results.values()
+    (base_m, _), (tgt_m, _), (both_m, _) = results.values()
     if base_m[0] > 0:
         print(f"ratio target/baseline (moving): cpu {tgt_m[0] / base_m[0]:.2f}x, "
               f"term {tgt_m[1] / max(base_m[1], 1):.2f}x, rss {tgt_m[2] / max(base_m[2], 1):.2f}x")
+        print(f"ratio both arms/baseline (moving): cpu {both_m[0] / base_m[0]:.2f}x, "
+              f"term {both_m[1] / max(base_m[1], 1):.2f}x")
 
 
 if __name__ == "__main__":

@@ -389,6 +389,19 @@ mod tests {
     }
 
     #[test]
+    fn the_simulators_left_ids_must_differ_with_both_arms_only() {
+        let p = |raw: &str| parse(Path::new("t.toml"), raw);
+        let clash = "[simulator]\nleft_sensor_ids = [3, 2]\n";
+        assert!(p(clash).is_ok(), "one arm: the left ids are not used");
+        let e = err(&format!("[body]\narms = \"both\"\n{clash}"));
+        assert!(e.contains("simulator.left_sensor_ids"), "{e}");
+        let c = p("[body]\narms = \"both\"\n").expect("both");
+        assert!(c.simulator_settings().both_arms && !c.simulator.both_arms);
+        let e = err("[simulator]\nheading_drift_left_deg_per_min = [0.0, 500.0]\n");
+        assert!(e.contains("heading_drift_left_deg_per_min"), "{e}");
+    }
+
+    #[test]
     fn arms_settle_against_side_and_the_sensor_map() {
         use crate::kinematics::{Arms, BodySegment};
         let p = |raw: &str| parse(Path::new("t.toml"), raw);

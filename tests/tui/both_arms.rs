@@ -1,8 +1,8 @@
 //! The monitor with both arms tracked, drawn from the simulated subject's five boards after one
 //! guided calibration, while both arms move (the left one late and smaller): at 120×40 every
 //! board has its row and each arm its angles beside its truth; 80×24 and 40×12 keep what they
-//! can (the order in which panes give way is in docs/ARCHITECTURE.md, "The screen with both
-//! arms").
+//! can (the order in which panes give way is in docs/RELIABILITY.md, "Both arms on a small
+//! screen").
 
 use armcap::app::App;
 use armcap::config::Config;
