@@ -1102,13 +1102,18 @@ fn simulate_probe(flag: &str) -> Result<(), String> {
         ),
         "faults" => differ(bytes(&["--faults", "corrupt=0.5"]), bytes(&[]), "faults"),
         "seed" => differ(bytes(&["--seed", "8"]), bytes(&[]), "seed"),
-        // Both arms: five boards' samples, more bytes; the left arm: other bytes.
-        "arms" => differ(
-            bytes(&["--arms", "both"]).len() > bytes(&[]).len() * 3 / 2
-                && bytes(&["--arms", "left"]) != bytes(&["--arms", "right"]),
-            false,
-            "arms",
-        ),
+        // Both arms: five boards' samples, more bytes; the left arm: other bytes once the
+        // subject leaves its T-pose (a mirror image of the T-pose is the T-pose) at 2 s.
+        "arms" => {
+            let leaving =
+                |arms: &str| run(&["simulate", "--duration", "2.3", "--arms", arms]).stdout;
+            differ(
+                bytes(&["--arms", "both"]).len() > bytes(&[]).len() * 3 / 2
+                    && leaving("left") != leaving("right"),
+                false,
+                "arms",
+            )
+        }
         "quat_only" => differ(
             bytes(&["--quat-only"]).len() < bytes(&[]).len(),
             false,
