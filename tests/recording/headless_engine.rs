@@ -1,7 +1,8 @@
 //! The headless monitor and `record` are the session engine without a screen: driven only by
 //! stdin, `armcap monitor --headless` calibrates the built-in simulated subject and reports the
-//! angles (keys in their documented order, `sim_angles` beside them); `--osc` streams every
-//! output frame from the headless monitor and from `record`.
+//! angles (keys in their documented order, `sim_angles` beside them; with `--arms both`, each
+//! arm's under `arms.right` / `arms.left`); `--osc` streams every output frame from the headless
+//! monitor and from `record`.
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::UdpSocket;
@@ -216,4 +217,67 @@ fn osc_streams_every_frame_from_record() {
     let dir = tmp.path().join("s");
     let dir = dir.to_str().expect("utf8 path");
     check_osc(&["record", "-o", dir]);
+}
+
+/// The first report of `out` with both arms calibrated and angled, within the deadline.
+fn both_arms_calibrated(out: &Receiver<String>) -> Value {
+    let until = Instant::now() + CALIBRATION_DEADLINE;
+    loop {
+        assert!(
+            Instant::now() < until,
+            "no calibration of both arms in time"
+        );
+        let Ok(l) = out.recv_timeout(Duration::from_secs(5)) else {
+            continue;
+        };
+        let v: Value = serde_json::from_str(&l).expect("JSON");
+        let angled = ["right", "left"]
+            .iter()
+            .all(|s| !v["arms"][s]["angles"].is_null());
+        if v["calibration"]["state"] == "calibrated" && angled {
+            return v;
+        }
+    }
+}
+
+#[test]
+fn with_both_arms_the_headless_monitor_reports_each_arm_beside_its_truth() {
+    let mut child = spawn(&[
+        "monitor",
+        "--headless",
+        "--config",
+        CONFIG,
+        "--port",
+        "sim",
+        "--arms",
+        "both",
+        "--calibrate",
+        "guided",
+    ]);
+    let out = lines(child.stdout.take().expect("stdout"));
+    let mut stdin = child.stdin.take().expect("stdin");
+    let v = both_arms_calibrated(&out);
+    let sensors: Vec<&String> = v["sensors"].as_object().expect("sensors").keys().collect();
+    assert_eq!(sensors.len(), 5, "five boards: {sensors:?}");
+    assert!(
+        v["angles"].is_null() && v["sim_angles"].is_null(),
+        "per arm only"
+    );
+    for _ in 0..2 {
+        let l = out.recv_timeout(Duration::from_secs(10)).expect("report");
+        let v: Value = serde_json::from_str(&l).expect("JSON");
+        for side in ["right", "left"] {
+            let a = &v["arms"][side];
+            for k in ["shoulder_elevation", "elbow_flexion"] {
+                let got = a["angles"][k].as_f64().expect("angle");
+                let want = a["sim_angles"][k].as_f64().expect("truth");
+                assert!(
+                    (got - want).abs() < 3.0,
+                    "{side} {k}: {got} vs truth {want} in {l}"
+                );
+            }
+        }
+    }
+    writeln!(stdin, "quit").expect("stdin");
+    assert!(wait_exit(&mut child).success());
 }
