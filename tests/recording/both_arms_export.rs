@@ -20,7 +20,7 @@ use crate::support::both_arms::{self, LEFT_M, MARKERS, NPOSE_S, RIGHT_M, TPOSE_S
 /// Seconds recorded: T-pose, N-pose, then 11 s of movement cut by the markers.
 const SECONDS: f64 = 16.0;
 /// Columns of one arm in the CSV after `t`.
-const ARM_COLUMNS: usize = 22;
+const ARM_COLUMNS: usize = 24;
 
 struct Fixture {
     tmp: tempfile::TempDir,
