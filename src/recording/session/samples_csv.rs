@@ -96,9 +96,18 @@ mod col {
 
 /// Parse one `samples.csv` row (without its newline).
 pub fn parse_sample_row(line: &str) -> Result<SampleRow, String> {
-    let c: Vec<&str> = line.split(',').collect();
-    if c.len() != col::COUNT {
-        return Err(format!("{} columns, expected {}", c.len(), col::COUNT));
+    // The cells on the stack: no allocation per row (measured against the csv crate with
+    // serde in benches/samples_csv.rs).
+    let mut c = [""; col::COUNT];
+    let mut n = 0;
+    for (i, cell) in line.split(',').enumerate() {
+        if let Some(slot) = c.get_mut(i) {
+            *slot = cell;
+        }
+        n = i + 1;
+    }
+    if n != col::COUNT {
+        return Err(format!("{n} columns, expected {}", col::COUNT));
     }
     let t_s = cell::<f64>(&c, 0, "t")?.ok_or("empty t")?;
     let seq = match (
