@@ -445,6 +445,8 @@ impl Engine {
         {
             cap.push(ts.sample.sensor_id, m);
         }
+        // A followed recording's calibration applies from the sample at its time on.
+        self.follow_timeline(ts.host_time_s);
         if let Some((segment, q)) = self.pipeline.on_sample(ts) {
             self.calibrations.push(ts.host_time_s, segment, q);
             if !segment.is_torso() {

@@ -181,15 +181,13 @@ impl Pipeline {
         let Some(side) = segment.side.or(arms.single()) else {
             return;
         };
-        let arm = [Segment::UpperArm, Segment::Forearm]
-            .map(|s| self.raw_orientation(BodySegment::of(s, side, arms)));
         let cal = self.calibration.as_ref().and_then(|c| c.arm(side));
         let Some(chain) = self.arms.iter_mut().find(|a| a.model.side == side) else {
             return;
         };
         chain.heading.note_sample(segment.segment, t, q, channels);
-        if let (Some(cal), [Some(ua), Some(fa)]) = (cal, arm) {
-            chain.heading.update(t, cal, &chain.model, [ua, fa]);
+        if let Some(cal) = cal {
+            chain.heading.update(t, cal, &chain.model);
         }
     }
 

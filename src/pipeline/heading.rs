@@ -65,6 +65,10 @@ pub struct HeadingState {
     /// state has it before the torso's first sample in the recording.
     #[serde(default)]
     torso: Option<DQuat>,
+    /// The upper-arm and forearm sensors' latest orientations (raw): likewise, so a seeded
+    /// replay pairs the first arm sample with the other arm sensor's last one, as live did.
+    #[serde(default)]
+    arm: [Option<DQuat>; 2],
     /// Each arm sensor has a sample the filter has not seen: a pair is fed only when both do,
     /// so its two orientations are from the same acquisition cycle.
     fresh: [bool; 2],
@@ -81,6 +85,7 @@ impl HeadingState {
             basis: None,
             raw: [None; 3],
             torso: None,
+            arm: [None; 2],
             fresh: [false; 2],
         }
     }
@@ -159,8 +164,13 @@ impl HeadingState {
         let (gyro, accel) = channels;
         self.raw[segment.index()] = gyro.map(|g| (t_s, g, accel));
         match segment {
-            Segment::UpperArm => self.fresh[0] = true,
-            Segment::Forearm => self.fresh[1] = true,
+            Segment::UpperArm | Segment::Forearm => {
+                let i = segment.index() - 1;
+                self.fresh[i] = true;
+                if orientation.is_some() {
+                    self.arm[i] = orientation;
+                }
+            }
             Segment::Torso => {
                 if orientation.is_some() {
                     self.torso = orientation;
@@ -169,20 +179,15 @@ impl HeadingState {
         }
     }
 
-    /// Feed the filters at `t_s` with the raw upper-arm and forearm orientations (and the
-    /// torso's latest noted one), once both arm sensors have a new sample (whatever the mode,
+    /// Feed the filters at `t_s` with the latest noted raw orientations of the torso, the
+    /// upper arm and the forearm, once both arm sensors have a new sample (whatever the mode,
     /// once calibrated). With the shoulder's correction on, the elbow is told the humerus's
     /// axial rotation read with it.
-    pub fn update(
-        &mut self,
-        t_s: f64,
-        calibration: &ArmCalibration,
-        model: &BodyModel,
-        arm: [DQuat; 2],
-    ) {
-        let Some(torso) = self.torso else {
+    pub fn update(&mut self, t_s: f64, calibration: &ArmCalibration, model: &BodyModel) {
+        let (Some(torso), [Some(ua), Some(fa)]) = (self.torso, self.arm) else {
             return;
         };
+        let arm = [ua, fa];
         if self.basis.is_none() || self.fresh != [true; 2] {
             return;
         }

@@ -1,12 +1,14 @@
 //! One engine: for every orientation source (board quaternions, host 6-axis, host 9-axis), what
 //! the live monitor computed, what a replay of the recording shows and what a causal export
-//! writes agree within 0.1° on every angle outside its singular poses (measured: ≤ 0.052°), the
+//! writes agree within 0.1° on every angle outside its singular poses (measured: ≤ 0.020°), the
 //! default export (the elbow heading correction smoothed forward and backward) within 0.5°
-//! (measured: ≤ 0.29°), and the
+//! (measured: ≤ 0.22°), and the
 //! live angles are within 2° of the simulated subject's truth on shoulder elevation and elbow
 //! flexion, within 3° on the plane and the rotations where they are conditioned. The recording starts after the calibration, in
 //! the middle of the motion, so it must carry the calibration in force and the host filters'
-//! states in with it.
+//! states in with it. With the shoulder's heading filter on too (board, host 6-axis), replay
+//! and the causal export agree within the same 0.1° (measured: ≤ 0.019°): the recording's
+//! first samples must meet the calibration and the heading state live had.
 
 use armcap::config::Config;
 use armcap::engine::export::{ExportOptions, session_config};
@@ -15,12 +17,16 @@ use armcap::engine::offline::{OfflineOptions, recorded_timeline, run_session};
 use armcap::engine::replay::Replayer;
 use armcap::engine::{Engine, EngineCommand, EngineOptions, OutputFrame};
 use armcap::fusion::Mode;
+use armcap::heading::HeadingCorrection;
 use armcap::recording::session::Session;
 
 /// Agreement between live, replay and the causal export, degrees.
 const AGREE_DEG: f64 = 0.1;
 /// Agreement between live and the smoothed export (a different, better estimate), degrees.
 const AGREE_SMOOTHED_DEG: f64 = 0.5;
+/// Agreement between live and the smoothed export with the shoulder's correction on too (it
+/// smooths the shoulder's heading as well: measured ≤ 1.73°), degrees.
+const AGREE_SMOOTHED_SHOULDER_DEG: f64 = 2.5;
 /// Agreement with the simulator's truth where an angle is conditioned, degrees.
 const TRUTH_CONDITIONED_DEG: f64 = 3.0;
 /// Agreement with the simulator's truth, degrees.
@@ -75,14 +81,10 @@ struct Run {
     _tmp: tempfile::TempDir,
 }
 
-fn record(mode: Mode) -> Run {
+fn record(mode: Mode, correction: HeadingCorrection) -> Run {
     let mut cfg = Config::default();
     cfg.calibration.countdown_s = 1.0;
-    // The elbow's correction alone (the default): with the shoulder's on, live and export part
-    // by up to 1.6° (board) / 0.4° (host-6d) of shoulder plane: the shoulder filter's
-    // stillness decisions amplify the small input differences that part even the elbow-only
-    // chain by 0.03° (docs/VALIDATION.md section 4, an open point).
-    cfg.calibration.heading_correction = Some(armcap::heading::HeadingCorrection::Elbow);
+    cfg.calibration.heading_correction = Some(correction);
     cfg.calibration.heading = match mode {
         Mode::Host9d => armcap::calibration::HeadingMode::Shared,
         _ => armcap::calibration::HeadingMode::Independent,
@@ -175,8 +177,10 @@ fn compare(live: &[OutputFrame], other: &[OutputFrame]) -> (f64, usize) {
     (worst_deg, matched)
 }
 
-fn check(mode: Mode) {
-    let run = record(mode);
+/// Live against replay and the causal export (within [`AGREE_DEG`]) and the smoothed export
+/// (within `smoothed_deg`), and live against the truth.
+fn check(mode: Mode, correction: HeadingCorrection, smoothed_deg: f64) {
+    let run = record(mode, correction);
     let (cfg, _) = session_config(&run.session.meta, &ExportOptions::default()).expect("meta.json");
     let causal = OfflineOptions {
         causal: true,
@@ -195,7 +199,7 @@ fn check(mode: Mode) {
     assert!(n as f64 > RECORD_S * 90.0, "{mode}: {n} live frames");
     let others = [
         ("export --causal", &export, AGREE_DEG),
-        ("export (smoothed)", &smoothed, AGREE_SMOOTHED_DEG),
+        ("export (smoothed)", &smoothed, smoothed_deg),
         ("replay", &replayed, AGREE_DEG),
     ];
     for (name, other, bound) in others {
@@ -234,15 +238,35 @@ fn check(mode: Mode) {
 
 #[test]
 fn board_quaternions_live_replay_and_export_agree() {
-    check(Mode::Board);
+    check(Mode::Board, HeadingCorrection::Elbow, AGREE_SMOOTHED_DEG);
 }
 
 #[test]
 fn host_6d_live_replay_and_export_agree() {
-    check(Mode::Host6d);
+    check(Mode::Host6d, HeadingCorrection::Elbow, AGREE_SMOOTHED_DEG);
 }
 
 #[test]
 fn host_9d_live_replay_and_export_agree() {
-    check(Mode::Host9d);
+    check(Mode::Host9d, HeadingCorrection::Elbow, AGREE_SMOOTHED_DEG);
+}
+
+/// With the shoulder's heading filter on too (independent headings only: shared ones are
+/// refused with it), replay and the causal export still see what live saw.
+#[test]
+fn board_quaternions_agree_with_the_shoulder_filter_on() {
+    check(
+        Mode::Board,
+        HeadingCorrection::Both,
+        AGREE_SMOOTHED_SHOULDER_DEG,
+    );
+}
+
+#[test]
+fn host_6d_agrees_with_the_shoulder_filter_on() {
+    check(
+        Mode::Host6d,
+        HeadingCorrection::Both,
+        AGREE_SMOOTHED_SHOULDER_DEG,
+    );
 }
