@@ -351,9 +351,8 @@ impl Config {
     /// The heading correction in force: the configured one, else `elbow` for `independent`
     /// headings (6-axis sensors drift apart) and `off` for `shared` ones (a magnetometer keeps
     /// them together). The shoulder's filter (`shoulder`, `both`) is asked for, not the
-    /// default: live and a causal export of the same recording differ with it by up to 1.6° of
-    /// shoulder plane (docs/VALIDATION.md §4, open), and on a still trunk it cannot see and
-    /// asks for `h` within seconds of a calibration.
+    /// default: on a still trunk it cannot see and asks for `h` within seconds of a calibration
+    /// (docs/VALIDATION.md §4).
     pub fn heading_correction_mode(&self) -> HeadingCorrection {
         self.calibration
             .heading_correction
