@@ -360,7 +360,11 @@ fn assert_intake(i: &IntakeStats, flood_sent: u64, junk: &Junk, neighbour: &str,
         i.rate_limited > 0,
         "the valid flood went over its budget: {i:?}"
     );
-    assert!(i.queue_max <= queue as u64, "bounded queue: {i:?}");
+    // The queue is a bounded channel of the configured size (its high-water mark is capped at
+    // that bound, so comparing the two proves nothing): the configured size is the one in use,
+    // and the queue carried the stream.
+    assert_eq!(i.queue_capacity, queue as u64, "bounded queue: {i:?}");
+    assert!(i.queue_max >= 1, "the queue carried the stream: {i:?}");
 }
 
 /// The board `name` streamed through the flood (more than half of its `good_frames`), and only
